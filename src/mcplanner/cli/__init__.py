@@ -1,0 +1,1 @@
+"""Thin command-line layer: parse, wire, print. Library entry points do the work."""

@@ -1,0 +1,44 @@
+"""`mcplanner`: the command-line entry point."""
+
+import argparse
+import sys
+
+from mcplanner import __version__
+from mcplanner.errors import UserError
+
+
+def build_parser():
+    from mcplanner.cli import data_cmd
+
+    parser = argparse.ArgumentParser(
+        prog='mcplanner',
+        description='MCPlanner: one GCTM that plans coarse subgoals and dense motion, trained and evaluated on '
+        'OGBench datasets.',
+    )
+    parser.add_argument('--version', action='version', version=f'mcplanner {__version__}')
+    sub = parser.add_subparsers(dest='command', required=True)
+    data_cmd.add_parser(sub)
+    for module in _optional_modules():
+        module.add_parser(sub)
+    return parser
+
+
+def _optional_modules():
+    return []
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except UserError as e:
+        print(f'mcplanner {args.command}: error: {e}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print('interrupted', file=sys.stderr)
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

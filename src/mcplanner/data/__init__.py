@@ -1,0 +1,1 @@
+"""Datasets: OGBench-protocol generation, loading, trajectory windows, normalization."""

@@ -1,0 +1,109 @@
+"""The OGBench datasets this project can generate, with their published collection protocol.
+
+Numbers are OGBench's (see shared/REFERENCE.md section 1): episodes x steps for the train split, 10% more
+episodes for the validation split, and the oracle's noise.
+"""
+
+import dataclasses
+import os
+
+from mcplanner.errors import UserError
+
+DEFAULT_DATASET_DIR = '~/.ogbench/data'
+
+
+@dataclasses.dataclass(frozen=True)
+class DatasetSpec:
+    name: str  # e.g. 'pointmaze-medium-navigate-v0'
+    env_name: str  # the gymnasium id, e.g. 'pointmaze-medium-v0'
+    family: str  # 'pointmaze' | 'manipspace'
+    kind: str  # 'navigate' | 'stitch' | 'play'
+    episodes: int  # train episodes at full size
+    episode_steps: int  # steps per episode (the env's max_episode_steps during collection)
+    noise: float  # action noise of the oracle
+    eval_max_steps: int  # OGBench evaluation time limit
+
+    @property
+    def val_episodes(self):
+        return self.episodes // 10
+
+
+def _maze_specs():
+    specs = []
+    for maze in ['medium', 'large', 'giant', 'teleport']:
+        for kind in ['navigate', 'stitch']:
+            if kind == 'stitch':
+                episodes, steps = 5000, 201
+            elif maze == 'giant':
+                episodes, steps = 500, 2001
+            else:
+                episodes, steps = 1000, 1001
+            specs.append(
+                DatasetSpec(
+                    name=f'pointmaze-{maze}-{kind}-v0',
+                    env_name=f'pointmaze-{maze}-v0',
+                    family='pointmaze',
+                    kind=kind,
+                    episodes=episodes,
+                    episode_steps=steps,
+                    noise=0.5,
+                    eval_max_steps=1000,
+                )
+            )
+    return specs
+
+
+def _manip_specs():
+    # (dataset stem, train episodes, evaluation limit)
+    table = [
+        ('cube-single', 1000, 200),
+        ('cube-double', 1000, 500),
+        ('cube-triple', 3000, 1000),
+        ('cube-quadruple', 5000, 1000),
+        ('scene', 1000, 750),
+        ('puzzle-3x3', 1000, 500),
+        ('puzzle-4x4', 1000, 500),
+        ('puzzle-4x5', 3000, 1000),
+        ('puzzle-4x6', 5000, 1000),
+    ]
+    return [
+        DatasetSpec(
+            name=f'{stem}-play-v0',
+            env_name=f'{stem}-v0',
+            family='manipspace',
+            kind='play',
+            episodes=episodes,
+            episode_steps=1001,
+            noise=0.1,
+            eval_max_steps=limit,
+        )
+        for stem, episodes, limit in table
+    ]
+
+
+DATASETS = {spec.name: spec for spec in _maze_specs() + _manip_specs()}
+
+# Datasets OGBench publishes that need a trained SAC expert first (issue: AntMaze datasets).
+NEEDS_EXPERT = tuple(f'antmaze-{m}-{k}-v0' for m in ['medium', 'large', 'giant', 'teleport'] for k in ['navigate', 'stitch'])
+
+
+def get_spec(name):
+    """The spec of a dataset name; a clear error listing the supported names otherwise."""
+    if name in DATASETS:
+        return DATASETS[name]
+    if name in NEEDS_EXPERT:
+        raise UserError(
+            f'dataset {name!r} needs a trained ant expert, which this version cannot make yet. '
+            f'Supported now: {", ".join(sorted(DATASETS))}'
+        )
+    raise UserError(f'unknown dataset {name!r}. Supported: {", ".join(sorted(DATASETS))}')
+
+
+def dataset_dir(path=None):
+    """The OGBench dataset dir: the argument, else $OGBENCH_DATA_DIR, else ~/.ogbench/data."""
+    return os.path.expanduser(path or os.environ.get('OGBENCH_DATA_DIR') or DEFAULT_DATASET_DIR)
+
+
+def dataset_paths(name, directory=None):
+    base = os.path.join(dataset_dir(directory), name)
+    return f'{base}.npz', f'{base}-val.npz'

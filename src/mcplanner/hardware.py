@@ -1,0 +1,23 @@
+"""A one-line description of the machine, stored beside every measured number."""
+
+import os
+import platform
+
+
+def describe():
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open('/proc/cpuinfo') as f:
+            for line in f:
+                if line.startswith('model name'):
+                    cpu = line.split(':', 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        import jax
+
+        backend = jax.default_backend()
+    except Exception:  # jax missing or broken: still describe the CPU
+        backend = 'unknown'
+    return f'{cpu}, {len(os.sched_getaffinity(0))} cores, jax backend {backend}'
