@@ -1,0 +1,157 @@
+"""Typed configs. Defaults are the paper's Table 4; named configs (`paper`, `cpu`) are JSON overrides."""
+
+import dataclasses
+import json
+from importlib import resources
+
+from mcplanner.errors import UserError
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelConfig:
+    horizon: int = 32  # H (Table 4)
+    width: int = 64  # model width (Table 4)
+    channel_mults: tuple = (1, 2, 4)
+    kernel: int = 5  # (Table 4)
+    emb_dim: int = 128
+    prior_sigma: float = 0.05  # N(0, 0.05^2 I) perturbation of x1 = the latent code (Table 4)
+    strides: tuple = (1, 4, 16)  # temporal strides of the training windows: dense and coarse levels, one model
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    steps: int = 1_000_000  # (Table 4)
+    batch_size: int = 64  # (Table 4)
+    lr_base: float = 0.0002  # lr = lr_base / (128 / batch_size) (Appendix B.1)
+    ema: float = 0.999  # (Table 4)
+    lambda_fm: float = 0.1
+    lambda_ms: float = 1.0
+    lambda_ctrl: float = 0.1
+    coarse_grid: tuple = (1.0, 0.8, 0.6, 0.4, 0.2, 0.0)  # T_c (Table 4)
+    sigma_min: float = 0.002
+    sigma_max: float = 80.0
+    rho: float = 7.0
+    n0: int = 4  # N starts at 4 ...
+    double_every: int = 100_000  # ... and doubles every 100k iterations (Table 4)
+    n_max: int = 1024
+    teacher_steps: int = 2  # at most this many Heun steps from t to u (the EMA teacher)
+    ot: bool = True  # conditional OT pairing (False: the "w/o OT" ablation)
+    ot_epsilon: float = 0.01
+    ot_iterations: int = 30
+    use_ms: bool = True  # False: "w/o L_MS"
+    use_ctrl: bool = True  # False: "w/o L_ctrl"
+    ms_subbatch: int = 16  # samples per batch for L_MS (unbiased: a uniform sub-batch and one random interval)
+    ctrl_subbatch: int = 16  # samples per batch for L_ctrl (unbiased: a uniform sub-batch)
+    grad_clip: float = 1.0
+    seed: int = 0
+    log_every: int = 100
+    val_every: int = 1000
+    ckpt_every: int = 5000
+    keep_checkpoints: int = 3
+
+
+@dataclasses.dataclass(frozen=True)
+class CriticConfig:
+    enabled: bool = True
+    hidden: tuple = (256, 256)
+    discount: float = 0.99
+    expectile: float = 0.9
+    lr: float = 0.0003
+    target_tau: float = 0.005
+
+
+@dataclasses.dataclass(frozen=True)
+class PlannerConfig:
+    num_candidates: int = 16  # N (Table 4)
+    top_m: int = 4  # (Table 4)
+    refine_steps: int = 2  # r (Table 4)
+    refine_lr: float = 0.05  # step size on eps (in units of the latent's std)
+    beta: float = 0.1  # weight of the critic's value in the score
+    coarse_times: tuple = (0.8, 0.6, 0.4, 0.2, 0.0)  # K = 5 coarse queries t_k (Eq. 16)
+    fine_per_interval: int = 2  # fine times per coarse interval (Eq. 17)
+    replan_every: int = 4  # environment steps between replanning calls
+    subgoal_index: int = 2  # which coarse keyframe becomes the next dense plan's goal
+    min_coarse_stride: int = 4  # plans whose estimated distance is shorter than one dense window skip the coarse level
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalConfig:
+    tasks: tuple = (1, 2, 3, 4, 5)
+    episodes_per_task: int = 50  # OGBench protocol
+    seed: int = 0
+
+
+@dataclasses.dataclass(frozen=True)
+class Config:
+    name: str = 'paper'
+    model: ModelConfig = ModelConfig()
+    train: TrainConfig = TrainConfig()
+    critic: CriticConfig = CriticConfig()
+    planner: PlannerConfig = PlannerConfig()
+    eval: EvalConfig = EvalConfig()
+
+    def to_dict(self):
+        return dataclasses.asdict(self)
+
+
+NAMED = ('paper', 'cpu', 'tiny')
+
+
+def _coerce(current, value, key):
+    if isinstance(current, bool):
+        if isinstance(value, str):
+            if value.lower() in ('1', 'true', 'yes'):
+                return True
+            if value.lower() in ('0', 'false', 'no'):
+                return False
+            raise UserError(f'{key} expects true or false, got {value!r}')
+        return bool(value)
+    if isinstance(current, tuple):
+        if isinstance(value, str):
+            value = json.loads(value) if value.startswith('[') else [v for v in value.split(',') if v]
+        kind = type(current[0]) if current else float
+        return tuple(kind(v) for v in value)
+    try:
+        return type(current)(value)
+    except (TypeError, ValueError) as e:
+        raise UserError(f'{key} expects a {type(current).__name__}, got {value!r}') from e
+
+
+def apply_overrides(config, overrides):
+    """overrides: {'train.steps': 100, ...}; unknown keys raise UserError listing the valid ones."""
+    sections = {f.name: getattr(config, f.name) for f in dataclasses.fields(config) if f.name != 'name'}
+    for key, value in overrides.items():
+        section, _, field = key.partition('.')
+        if section not in sections or field not in {f.name for f in dataclasses.fields(sections[section])}:
+            valid = [f'{s}.{f.name}' for s, sec in sections.items() for f in dataclasses.fields(sec)]
+            raise UserError(f'unknown config key {key!r}. Valid keys: {", ".join(valid)}')
+        current = getattr(sections[section], field)
+        sections[section] = dataclasses.replace(sections[section], **{field: _coerce(current, value, key)})
+    return dataclasses.replace(config, **sections)
+
+
+def load(name, overrides=None):
+    """A named config with `overrides` ('section.field' -> value) applied."""
+    if name not in NAMED:
+        raise UserError(f'unknown config {name!r}. Named configs: {", ".join(NAMED)}')
+    data = json.loads(resources.files(__package__).joinpath(f'{name}.json').read_text())
+    flat = {k: v for k, v in data.items() if not k.startswith('_')}
+    config = apply_overrides(Config(name=name), flat)
+    return apply_overrides(config, overrides or {})
+
+
+def from_dict(d):
+    """Rebuilds a Config saved with `to_dict` (checkpoints, run folders)."""
+    flat = {f'{s}.{k}': v for s, sec in d.items() if isinstance(sec, dict) for k, v in sec.items()}
+    return apply_overrides(Config(name=d.get('name', 'paper')), flat)
+
+
+def parse_overrides(items):
+    """['train.steps=100', ...] -> {'train.steps': '100', ...}."""
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition('=')
+        if not sep:
+            raise UserError(f'override {item!r} must look like section.key=value, e.g. train.steps=1000')
+        out[key.strip()] = value.strip()
+    return out

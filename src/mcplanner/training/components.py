@@ -1,0 +1,83 @@
+"""Build the model, optimizer and initial state from a config; load a trained run for planning."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mcplanner import configs
+from mcplanner.data.normalizer import Normalizer
+from mcplanner.gctm.model import make_gctm
+from mcplanner.gctm.prior import linear_prior
+from mcplanner.training import checkpoint, critic_update
+from mcplanner.training.update import TrainState, make_optimizer
+
+
+def preconditioning_stats(sampler, prior_sigma, rng, batches=16, batch_size=256):
+    """Var(x0), Var(x1), Cov(x0, x1) per element over normalized (trajectory, prior) pairs."""
+    x0s, x1s = [], []
+    for _ in range(batches):
+        wb = sampler.sample(rng, batch_size)
+        x0 = np.concatenate([wb.states, wb.actions], -1)
+        base = np.asarray(linear_prior(jnp.asarray(wb.start), jnp.asarray(wb.goal), x0.shape[1], wb.actions.shape[-1]))
+        x0s.append(x0)
+        x1s.append(base + prior_sigma * rng.standard_normal(x0.shape))
+    x0, x1 = np.concatenate(x0s).ravel(), np.concatenate(x1s).ravel()
+    return {'var0': float(x0.var()), 'var1': float(x1.var()), 'cov01': float(np.mean((x0 - x0.mean()) * (x1 - x1.mean())))}
+
+
+def init_state(config, gctm, obs_dim, act_dim):
+    rng = jax.random.PRNGKey(config.train.seed)
+    rng, k_net, k_critic = jax.random.split(rng, 3)
+    h = config.model.horizon
+    d = obs_dim + act_dim
+    b = 2
+    params = gctm.net.init(k_net, jnp.zeros((b, h, d)), jnp.ones((b,)), jnp.ones((b,)), jnp.zeros((b, 2 * obs_dim + 1)))
+    tx = make_optimizer(config.train)
+    critic = critic_update.create(k_critic, obs_dim, config.critic) if config.critic.enabled else None
+    state = TrainState(params, params, tx.init(params), jnp.zeros((), jnp.int32), rng, critic)
+    return state, tx
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainedModel:
+    """What planning needs from a run: the EMA GCTM, the critic, the normalizer and the config."""
+
+    config: configs.Config
+    gctm: object
+    params: dict
+    critic_net: object
+    critic_params: dict
+    normalizer: Normalizer
+    dataset: str
+    obs_dim: int
+    act_dim: int
+    step: int
+
+
+def load_trained(workdir, step=None):
+    mngr = checkpoint.manager(f'{workdir}/checkpoints', read_only=True)
+    if mngr.latest_step() is None:
+        from mcplanner.errors import UserError
+
+        raise UserError(f'no checkpoint under {workdir}/checkpoints; train one with `mcplanner train DATASET '
+                        f'--workdir {workdir}`')
+    record, step = checkpoint.restore_record(mngr, step)
+    config = configs.from_dict(record['config'])
+    gctm = make_gctm(config.model, record['obs_dim'] + record['act_dim'], record['stats'])
+    like, _ = init_state(config, gctm, record['obs_dim'], record['act_dim'])
+    state, _, _ = checkpoint.restore(mngr, like, step)
+    critic = state.critic
+    return TrainedModel(
+        config=config,
+        gctm=gctm,
+        params=state.ema_params,
+        critic_net=critic.net if critic is not None else None,
+        critic_params=critic.params if critic is not None else None,
+        normalizer=Normalizer.from_dict(record['normalizer']),
+        dataset=record['dataset'],
+        obs_dim=record['obs_dim'],
+        act_dim=record['act_dim'],
+        step=int(step),
+    )

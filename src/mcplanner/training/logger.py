@@ -1,0 +1,54 @@
+"""Metrics to CSV (always) and TensorBoard (optional, with tensorboardX installed)."""
+
+import csv
+import os
+
+
+class MetricsLogger:
+    """Appends one row per logged step to `path`. On resume, rows past `resume_step` are dropped, so the CSV
+    matches the checkpoint it continues from."""
+
+    def __init__(self, path, resume_step=None, tensorboard_dir=None):
+        self.path = path
+        self._fields = None
+        if resume_step is not None and os.path.exists(path):
+            with open(path, newline='') as f:
+                rows = [r for r in csv.DictReader(f) if int(r['step']) <= resume_step]
+            if rows:
+                self._fields = list(rows[0].keys())
+            tmp = path + '.partial'
+            with open(tmp, 'w', newline='') as f:
+                if self._fields:
+                    w = csv.DictWriter(f, fieldnames=self._fields)
+                    w.writeheader()
+                    w.writerows(rows)
+            os.replace(tmp, path)
+        elif os.path.exists(path):
+            os.remove(path)
+        self._tb = None
+        if tensorboard_dir:
+            try:
+                from tensorboardX import SummaryWriter
+            except ImportError as e:
+                from mcplanner.errors import UserError
+
+                raise UserError('--tensorboard needs the tensorboardX package: pip install tensorboardX') from e
+            self._tb = SummaryWriter(tensorboard_dir)
+
+    def log(self, step, metrics):
+        row = {'step': int(step), **{k: float(v) for k, v in sorted(metrics.items())}}
+        if self._fields is None:
+            self._fields = list(row.keys())
+            with open(self.path, 'w', newline='') as f:
+                csv.DictWriter(f, fieldnames=self._fields).writeheader()
+        with open(self.path, 'a', newline='') as f:
+            csv.DictWriter(f, fieldnames=self._fields, extrasaction='ignore', restval='').writerow(row)
+        if self._tb is not None:
+            for k, v in row.items():
+                if k != 'step':
+                    self._tb.add_scalar(k, v, step)
+
+
+def read_csv(path):
+    with open(path, newline='') as f:
+        return list(csv.DictReader(f))

@@ -1,0 +1,134 @@
+"""`train(config, dataset, workdir)`: the training loop with validation, checkpoints, exact resume and NaN stops."""
+
+import math
+import os
+import time
+
+import jax
+import numpy as np
+from tqdm import tqdm
+
+from mcplanner import hardware
+from mcplanner.data import files
+from mcplanner.data.sampler import GoalSampler, WindowSampler
+from mcplanner.errors import UserError
+from mcplanner.gctm.model import make_gctm
+from mcplanner.gctm.time_grid import num_steps
+from mcplanner.storage import write_json
+from mcplanner.training import checkpoint
+from mcplanner.training.components import init_state, preconditioning_stats
+from mcplanner.training.logger import MetricsLogger
+from mcplanner.training.update import update, validation_losses
+
+
+class NonFiniteLoss(UserError):
+    pass
+
+
+def _as_jax(batch):
+    return {k: np.asarray(v) for k, v in vars(batch).items()}
+
+
+def batch_rng(seed, step, stream):
+    """The numpy RNG for one step's data: a pure function of (seed, step), so resumed runs see the same data."""
+    return np.random.default_rng([seed, step, stream])
+
+
+def train(config, dataset, workdir, dataset_dir=None, resume=False, show_progress=True, stop_after=None,
+          tensorboard=False):
+    """Trains MCPlanner (and its critic) on `dataset`; returns a summary dict. `stop_after` ends the run early
+    after that many steps in this call (used to test resuming)."""
+    tc = config.train
+    os.makedirs(workdir, exist_ok=True)
+    train_arrays, val_arrays = files.load_pair(dataset, dataset_dir)
+    sampler = WindowSampler(train_arrays['observations'], train_arrays['actions'], train_arrays['terminals'],
+                            config.model.horizon, config.model.strides)
+    normalizer = sampler.normalizer
+    try:
+        val_sampler = WindowSampler(val_arrays['observations'], val_arrays['actions'], val_arrays['terminals'],
+                                    config.model.horizon, sampler.strides, normalizer)
+    except ValueError:
+        val_sampler = None  # validation episodes too short for any window: no val losses
+    goals = GoalSampler(train_arrays['observations'], train_arrays['terminals'], normalizer, config.critic.discount)
+    obs_dim, act_dim = train_arrays['observations'].shape[1], train_arrays['actions'].shape[1]
+
+    mngr = checkpoint.manager(os.path.join(workdir, 'checkpoints'), keep=tc.keep_checkpoints)
+    stats = preconditioning_stats(sampler, config.model.prior_sigma, np.random.default_rng([tc.seed, 12345]))
+    record = {
+        'config': config.to_dict(),
+        'dataset': dataset,
+        'obs_dim': int(obs_dim),
+        'act_dim': int(act_dim),
+        'strides': sampler.strides,
+        'normalizer': normalizer.to_dict(),
+        'stats': stats,
+    }
+    gctm = make_gctm(config.model, obs_dim + act_dim, stats)
+    state, tx = init_state(config, gctm, obs_dim, act_dim)
+    start_step = 0
+    if resume and mngr.latest_step() is not None:
+        state, saved, start_step = checkpoint.restore(mngr, state, None)
+        if saved['dataset'] != dataset:
+            raise UserError(f'--resume: {workdir} holds a run on {saved["dataset"]}, not {dataset}')
+        record['stats'] = saved['stats']
+        gctm = make_gctm(config.model, obs_dim + act_dim, saved['stats'])
+    elif mngr.latest_step() is not None:
+        raise UserError(f'{workdir} already has checkpoints; pass --resume to continue or choose another --workdir')
+    write_json(os.path.join(workdir, 'config.json'), {**config.to_dict(), 'dataset': dataset})
+    logger = MetricsLogger(os.path.join(workdir, 'metrics.csv'), resume_step=start_step if resume else None,
+                           tensorboard_dir=os.path.join(workdir, 'tb') if tensorboard else None)
+
+    static = dict(gctm=gctm, train_config=tc, act_dim=act_dim)
+    last_good = start_step
+    end = tc.steps if stop_after is None else min(tc.steps, start_step + stop_after)
+    t0, window_t0, window_steps = time.time(), time.time(), 0
+    metrics_sum = {}
+    bar = tqdm(total=tc.steps, initial=start_step, desc=f'train {dataset}', disable=not show_progress,
+               unit='step', dynamic_ncols=True)
+    for step in range(start_step, end):
+        n = num_steps(step, tc.n0, tc.double_every, tc.n_max)
+        wb = sampler.sample(batch_rng(tc.seed, step, 0), tc.batch_size)
+        gb = goals.sample(batch_rng(tc.seed, step, 1), tc.batch_size)
+        state, metrics = update(state, _as_jax(wb), _as_jax(gb), tx=tx, critic_config=config.critic, n=n, **static)
+        window_steps += 1
+        for k, v in metrics.items():
+            metrics_sum[k] = metrics_sum.get(k, 0.0) + v
+        done = step + 1
+        log_now = done % tc.log_every == 0 or done == end
+        if log_now or done % tc.ckpt_every == 0:  # never checkpoint a state whose losses were not checked
+            host = {k: float(v) / window_steps for k, v in jax.device_get(metrics_sum).items()}
+            if not all(math.isfinite(v) for v in host.values()):
+                bad = sorted(k for k, v in host.items() if not math.isfinite(v))
+                raise NonFiniteLoss(
+                    f'non-finite {", ".join(bad)} between steps {done - window_steps} and {done}; stopped. '
+                    f'The last good checkpoint (step {last_good}) is kept in {workdir}/checkpoints; lower '
+                    f'train.lr_base or check the data, then rerun with --resume.'
+                )
+        if log_now:
+            elapsed = time.time() - window_t0
+            host['time/steps_per_s'] = window_steps / max(elapsed, 1e-9)
+            host['train/lr'] = tc.lr_base / (128.0 / tc.batch_size)
+            host['train/grid_n'] = n
+            if val_sampler is not None and (done % tc.val_every == 0 or done == end):
+                vb = val_sampler.sample(np.random.default_rng([tc.seed, 999]), tc.batch_size)
+                val = validation_losses(state, _as_jax(vb), jax.random.PRNGKey(999), n=n, **static)
+                host.update({k: float(v) for k, v in val.items()})
+            logger.log(done, host)
+            bar.set_postfix(loss=f'{host["train/loss"]:.4f}', sps=f'{host["time/steps_per_s"]:.1f}')
+            metrics_sum, window_t0, window_steps = {}, time.time(), 0
+        if done % tc.ckpt_every == 0 or done == end:
+            checkpoint.save(mngr, done, state, record)
+            last_good = done
+        bar.update(1)
+    bar.close()
+    minutes = (time.time() - t0) / 60
+    summary = {
+        'dataset': dataset,
+        'config': config.name,
+        'steps': int(end),
+        'resumed_from': int(start_step),
+        'minutes_this_call': round(minutes, 3),
+        'hardware': hardware.describe(),
+    }
+    write_json(os.path.join(workdir, f'train_summary_{end}.json'), summary)
+    return summary

@@ -1,0 +1,117 @@
+"""One jitted update holding the four loss terms of Eq. 15, the EMA update and (optionally) the critic's update."""
+
+import functools
+
+import flax
+import jax
+import jax.numpy as jnp
+import optax
+
+from mcplanner.gctm.coupling import pair_latents
+from mcplanner.gctm.losses import control_orthogonality, pseudo_huber, squared_error
+from mcplanner.gctm.model import condition
+from mcplanner.gctm.ode import heun_solve
+from mcplanner.gctm.prior import interpolate, linear_prior
+from mcplanner.gctm.time_grid import fm_time_grid
+from mcplanner.training import critic_update
+
+
+@flax.struct.dataclass
+class TrainState:
+    params: dict
+    ema_params: dict
+    opt_state: optax.OptState
+    step: jnp.ndarray  # int32 scalar
+    rng: jnp.ndarray  # PRNG key
+    critic: critic_update.CriticState | None
+
+
+def make_optimizer(train_config):
+    lr = train_config.lr_base / (128.0 / train_config.batch_size)
+    return optax.chain(optax.clip_by_global_norm(train_config.grad_clip), optax.adam(lr))
+
+
+def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
+    """Per-term losses (means over the batch or sub-batch) and diagnostics; `n` is the grid size N (static)."""
+    tc = train_config
+    x0 = jnp.concatenate([batch['states'], batch['actions']], axis=-1)
+    b, horizon, _ = x0.shape
+    k_eps, k_ot, k_fm, k_t, k_k, k_s, k_ms, k_ctrl = jax.random.split(rng, 8)
+    base = linear_prior(batch['start'], batch['goal'], horizon, act_dim)
+    eps = gctm.prior_sigma * jax.random.normal(k_eps, x0.shape)
+    if tc.ot:
+        eps, _ = pair_latents(x0, base, eps, k_ot, tc.ot_epsilon, tc.ot_iterations)
+    x1 = base + eps
+    cond = condition(batch['start'], batch['goal'], batch['stride'])
+    grid = fm_time_grid(n, tc.sigma_min, tc.sigma_max, tc.rho)
+
+    # L_FM (Eq. 12): the denoiser anchored to the data, t-hat ~ Beta(3, 1).
+    t_hat = jax.random.beta(k_fm, 3.0, 1.0, (b,))
+    fm = squared_error(gctm.g(params, interpolate(x0, x1, t_hat), t_hat, t_hat, cond), x0)
+
+    # L_GCTM (Eq. 11): t > u >= s on the grid; the EMA teacher takes up to `teacher_steps` Heun steps t -> u.
+    i_t = jax.random.randint(k_t, (b,), 1, n + 1)
+    i_u = jnp.maximum(i_t - jax.random.randint(k_k, (b,), 1, tc.teacher_steps + 1), 0)
+    i_s = jnp.floor(jax.random.uniform(k_s, (b,)) * (i_u + 1)).astype(jnp.int32)
+    t, u, s = grid[i_t], grid[i_u], grid[i_s]
+    x_t = interpolate(x0, x1, t)
+    schedule = jnp.stack([grid[jnp.maximum(i_t - j, i_u)] for j in range(tc.teacher_steps + 1)])
+    x_u = jax.lax.stop_gradient(heun_solve(gctm.denoiser(ema_params, cond), x_t, schedule))
+    target = jax.lax.stop_gradient(gctm.G(params, x_u, u, s, cond))
+    consistency = pseudo_huber(gctm.G(params, x_t, t, s, cond), target)
+
+    terms = {'gctm_loss': consistency.mean(), 'fm_loss': fm.mean()}
+    total = terms['gctm_loss'] + tc.lambda_fm * terms['fm_loss']
+
+    coarse = jnp.asarray(tc.coarse_grid, jnp.float32)
+    if tc.use_ms:
+        # L_MS (Eq. 13) on a uniform sub-batch, one interval per sample: (K - 1) * d_i is unbiased for the sum
+        # over i (the i = 0 term is identically zero, since G(x, 1, 1) = x).
+        m = min(tc.ms_subbatch, b)
+        k_intervals = coarse.shape[0] - 1
+        i = jax.random.randint(k_ms, (m,), 1, k_intervals)
+        t0 = jnp.ones((m,))
+        xs, cs = x1[:m], cond[:m]
+        both = gctm.G(params, jnp.concatenate([xs, xs]), jnp.concatenate([t0, t0]),
+                      jnp.concatenate([coarse[i + 1], coarse[i]]), jnp.concatenate([cs, cs]))
+        direct, inner = both[:m], both[m:]
+        chain = gctm.G(params, inner, coarse[i], coarse[i + 1], cs)
+        terms['ms_loss'] = ((k_intervals - 1) * pseudo_huber(direct, chain)).mean()
+        total = total + tc.lambda_ms * terms['ms_loss']
+    if tc.use_ctrl:
+        # L_ctrl (Eq. 14) on a uniform sub-batch, through the one-step plan tau(eps) = G(prior + eps, 1, 0).
+        m = min(tc.ctrl_subbatch, b)
+        ones, zeros = jnp.ones((m,)), jnp.zeros((m,))
+        plan = lambda e: gctm.G(params, base[:m] + e, ones, zeros, cond[:m])  # noqa: E731
+        terms['ctrl_loss'] = control_orthogonality(plan, eps[:m], k_ctrl).mean()
+        total = total + tc.lambda_ctrl * terms['ctrl_loss']
+    terms['loss'] = total
+    terms['transport_cost'] = squared_error(x0, x1).mean()
+    return total, terms
+
+
+@functools.partial(jax.jit, static_argnames=('gctm', 'tx', 'train_config', 'critic_config', 'act_dim', 'n'))
+def update(state, batch, goal_batch, *, gctm, tx, train_config, critic_config, act_dim, n):
+    """One training step: (state, batches) -> (state, metrics). `n` (grid size) only changes on the schedule."""
+    rng, loss_rng, _ = jax.random.split(state.rng, 3)
+    loss_fn = functools.partial(gctm_losses, gctm, train_config, act_dim)
+    grads, terms = jax.grad(
+        lambda p: loss_fn(p, state.ema_params, batch, loss_rng, n), has_aux=True
+    )(state.params)
+    updates, opt_state = tx.update(grads, state.opt_state, state.params)
+    params = optax.apply_updates(state.params, updates)
+    ema_params = optax.incremental_update(params, state.ema_params, step_size=1.0 - train_config.ema)
+    metrics = {f'train/{k}': v for k, v in terms.items()}
+    metrics['train/grad_norm'] = optax.global_norm(grads)
+    critic = state.critic
+    if critic is not None:
+        critic, critic_metrics = critic_update.step(critic, goal_batch, critic_config)
+        metrics.update(critic_metrics)
+    new_state = TrainState(params, ema_params, opt_state, state.step + 1, rng, critic)
+    return new_state, metrics
+
+
+@functools.partial(jax.jit, static_argnames=('gctm', 'train_config', 'act_dim', 'n'))
+def validation_losses(state, batch, rng, *, gctm, train_config, act_dim, n):
+    _, terms = gctm_losses(gctm, train_config, act_dim, state.params, state.ema_params, batch, rng, n)
+    return {f'val/{k}': v for k, v in terms.items()}
