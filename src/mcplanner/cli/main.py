@@ -24,7 +24,9 @@ def build_parser():
 
 
 def _optional_modules():
-    return []
+    from mcplanner.cli import eval_cmd, train_cmd
+
+    return [train_cmd, eval_cmd]
 
 
 def main(argv=None):

@@ -1,0 +1,65 @@
+"""Shared helpers for the benchmarks: synthetic batches, timing, peak matmul throughput, JSON output."""
+
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+def synthetic_batches(rng, batch_size, horizon, obs_dim, act_dim, strides=(1,)):
+    """Update cost does not depend on the values, only on shapes: random normalized windows."""
+    states = rng.standard_normal((batch_size, horizon, obs_dim)).astype(np.float32)
+    batch = {
+        'states': states,
+        'actions': rng.uniform(-1, 1, (batch_size, horizon, act_dim)).astype(np.float32),
+        'start': states[:, 0],
+        'goal': states[:, -1],
+        'stride': rng.choice(np.asarray(strides, np.int32), batch_size),
+    }
+    goal_batch = {
+        'obs': rng.standard_normal((batch_size, obs_dim)).astype(np.float32),
+        'next_obs': rng.standard_normal((batch_size, obs_dim)).astype(np.float32),
+        'goal': rng.standard_normal((batch_size, obs_dim)).astype(np.float32),
+        'reward': -np.ones(batch_size, np.float32),
+        'mask': np.ones(batch_size, np.float32),
+    }
+    return batch, goal_batch
+
+
+def time_calls(fns, repeats, rounds=5):
+    """Interleaves the callables round-robin (fair on a noisy shared machine); median seconds per call each."""
+    for fn in fns.values():
+        jax.block_until_ready(fn())  # compile and warm up
+    samples = {k: [] for k in fns}
+    for _ in range(rounds):
+        for name, fn in fns.items():
+            t = time.perf_counter()
+            for _ in range(repeats):
+                out = fn()
+            jax.block_until_ready(out)
+            samples[name].append((time.perf_counter() - t) / repeats)
+    return {k: float(np.median(v)) for k, v in samples.items()}
+
+
+def flops_of(jitted, *args, **kwargs):
+    """XLA's cost-analysis FLOP count of one call (None when the backend does not report it)."""
+    cost = jitted.lower(*args, **kwargs).compile().cost_analysis()
+    if isinstance(cost, list):
+        cost = cost[0] if cost else {}
+    return float(cost.get('flops', 0.0)) or None
+
+
+def matmul_peak_flops(n=1024, repeats=20):
+    """Measured float32 matmul throughput of this machine (FLOP/s), the 'peak' that fractions refer to."""
+    a = jnp.ones((n, n), jnp.float32)
+    f = jax.jit(lambda x: x @ x)
+    jax.block_until_ready(f(a))
+    best = 0.0
+    for _ in range(5):
+        t = time.perf_counter()
+        for _ in range(repeats):
+            out = f(a)
+        jax.block_until_ready(out)
+        best = max(best, 2 * n**3 * repeats / (time.perf_counter() - t))
+    return best

@@ -1,0 +1,24 @@
+"""Arguments and helpers shared by subcommands."""
+
+import shlex
+import sys
+
+from mcplanner import configs
+
+
+def add_config_args(p, default='cpu'):
+    p.add_argument('--config', default=default, choices=configs.NAMED, help=f'named config (default: {default})')
+    p.add_argument('--set', dest='overrides', action='append', default=[], metavar='SECTION.KEY=VALUE',
+                   help='override a config value, e.g. --set train.steps=2000 (repeatable)')
+
+
+def config_from_args(args):
+    return configs.load(args.config, configs.parse_overrides(args.overrides))
+
+
+def command_line():
+    return 'mcplanner ' + ' '.join(shlex.quote(a) for a in sys.argv[1:])
+
+
+def default_workdir(dataset, config_name, seed):
+    return f'runs/{dataset}/{config_name}-seed{seed}'

@@ -1,0 +1,55 @@
+"""`mcplanner eval DATASET --checkpoint DIR [DIR ...]`: the OGBench protocol on trained runs."""
+
+import dataclasses
+import os
+
+from mcplanner import configs
+from mcplanner.cli.common import command_line
+from mcplanner.errors import UserError
+from mcplanner.evaluation.report import evaluate_runs
+
+
+def add_parser(sub):
+    p = sub.add_parser('eval', help='evaluate trained runs under the OGBench protocol',
+                       description='Tasks 1-5, 50 episodes each by default, success as the env reports it. Several '
+                       '--checkpoint dirs (training seeds) give mean +- std. Writes results.json, table.md, plots/.')
+    p.add_argument('dataset')
+    p.add_argument('--checkpoint', nargs='+', required=True, metavar='DIR', help='run folder(s) from `mcplanner train`')
+    p.add_argument('--episodes', type=int, default=None, help='episodes per task (default: the config\'s, 50)')
+    p.add_argument('--tasks', type=int, nargs='+', default=None, help='task ids (default: 1 2 3 4 5)')
+    p.add_argument('--eval-seed', type=int, default=0)
+    p.add_argument('--out', default=None, help='output folder (default: FIRST_CHECKPOINT/eval)')
+    p.add_argument('--set', dest='overrides', action='append', default=[], metavar='planner.KEY=VALUE',
+                   help='override planner settings, e.g. --set planner.num_candidates=32')
+    p.add_argument('--no-progress', action='store_true')
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from mcplanner.training.components import load_trained
+
+    for d in args.checkpoint:
+        if not os.path.isdir(d):
+            raise UserError(f'--checkpoint {d} is not a folder; pass the --workdir of `mcplanner train`')
+    first = load_trained(args.checkpoint[0])
+    if first.dataset != args.dataset:
+        raise UserError(f'{args.checkpoint[0]} was trained on {first.dataset}, not {args.dataset}')
+    overrides = configs.parse_overrides(args.overrides)
+    if any(not k.startswith('planner.') for k in overrides):
+        raise UserError('eval only takes planner.* overrides; training settings are fixed by the checkpoint')
+    planner = configs.apply_overrides(first.config, overrides).planner
+    ec = first.config.eval
+    tasks = tuple(args.tasks or ec.tasks)
+    bad = [t for t in tasks if not 1 <= t <= 5]
+    if bad:
+        raise UserError(f'--tasks {bad}: OGBench tasks are 1 to 5')
+    episodes = args.episodes or ec.episodes_per_task
+    out = args.out or os.path.join(args.checkpoint[0], 'eval')
+    s = evaluate_runs(args.checkpoint, out, tasks, episodes, args.eval_seed, dataclasses.replace(planner),
+                      command_line(), show_progress=not args.no_progress)
+    with open(os.path.join(out, 'table.md')) as f:
+        print(f.read())
+    for k, v in s['per_task_success'].items():
+        print(f'  {k}: {v:.1f}%')
+    print(f'results: {out}/results.json  plots: {out}/plots/')
+    return 0

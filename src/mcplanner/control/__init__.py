@@ -1,0 +1,1 @@
+"""Closed-loop execution of generated plans and the replanning schedule."""

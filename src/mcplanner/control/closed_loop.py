@@ -1,0 +1,80 @@
+"""Run a batch of gymnasium envs in closed loop on the planner's actions, replanning on a fixed schedule.
+
+All envs step together; every `replan_every` steps one batched planner call (all envs, all candidates) makes new
+dense plans, whose actions are executed in order until the next call. Finished envs are masked out.
+"""
+
+import dataclasses
+
+import jax
+import numpy as np
+from tqdm import tqdm
+
+from mcplanner.control.hierarchy import hierarchical_plan
+
+
+@dataclasses.dataclass
+class EpisodeLog:
+    success: np.ndarray  # [E] bool, info['success'] at each episode's last step
+    length: np.ndarray  # [E] steps taken
+    paths: list  # per env: [T, obs_dim] executed observations
+    first_plan: dict  # for plots: dense/coarse states and subgoal of the first planning call, per env (raw units)
+    planner_calls: int
+    plan_seconds: float
+
+
+def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, show_progress=True):
+    import time
+
+    norm = trained.normalizer
+    obs, goals = [], []
+    for env, kw in zip(envs, reset_kwargs, strict=True):
+        ob, info = env.reset(**kw)
+        obs.append(ob)
+        goals.append(info['goal'])
+    obs, goals = np.asarray(obs, np.float32), np.asarray(goals, np.float32)
+    e = len(envs)
+    active = np.ones(e, bool)
+    success = np.zeros(e, bool)
+    length = np.zeros(e, np.int64)
+    paths = [[o.copy()] for o in obs]
+    goal_n = norm.norm_obs(goals)
+    actions = None
+    first_plan = None
+    calls, plan_seconds = 0, 0.0
+    sigma = float(trained.config.model.prior_sigma)
+    bar = tqdm(total=max_steps, desc='episodes', unit='step', disable=not show_progress, dynamic_ncols=True)
+    for t in range(max_steps):
+        if not active.any():
+            break
+        k = t % pc.replan_every
+        if k == 0:
+            rng, key = jax.random.split(rng)
+            t0 = time.perf_counter()
+            dense, coarse, stride, subgoal = hierarchical_plan(
+                pm, trained.params, trained.critic_params, norm.norm_obs(obs), goal_n, key, pc=pc, sigma=sigma,
+                strides=tuple(strides),
+            )
+            actions = np.asarray(norm.denorm_act(np.asarray(dense.actions)))
+            plan_seconds += time.perf_counter() - t0
+            calls += 1
+            if first_plan is None:
+                first_plan = {
+                    'dense': norm.denorm_obs(np.asarray(dense.states)),
+                    'coarse': norm.denorm_obs(np.asarray(coarse.states)),
+                    'subgoal': norm.denorm_obs(np.asarray(subgoal)),
+                    'stride': np.asarray(stride),
+                }
+        for i in np.flatnonzero(active):
+            a = np.clip(actions[i, k], -1.0, 1.0)
+            ob, _, terminated, truncated, info = envs[i].step(a)
+            obs[i] = ob
+            paths[i].append(ob.copy())
+            length[i] += 1
+            if terminated or truncated:
+                active[i] = False
+                success[i] = bool(info['success'])
+        bar.update(1)
+        bar.set_postfix(active=int(active.sum()), success=int(success.sum()))
+    bar.close()
+    return EpisodeLog(success, length, [np.asarray(p) for p in paths], first_plan, calls, plan_seconds)

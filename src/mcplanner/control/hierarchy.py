@@ -1,0 +1,46 @@
+"""The two levels of the hierarchy in environment time, from one model.
+
+The critic's value V(s, g) gives an estimate d of the steps to the goal. The coarse level plans to the goal at the
+smallest trained stride k whose window spans d ((H - 1) k >= d), so the plan's duration matches the distance;
+its keyframe about one dense window ahead becomes the subgoal. The dense level plans at stride 1 from the current
+state to that subgoal (or straight to the goal when it is within one dense window); its actions are executed.
+"""
+
+import functools
+
+import jax
+import jax.numpy as jnp
+
+from mcplanner.planners.mcplanner import plan
+from mcplanner.training.critic_update import steps_to_goal
+
+
+def choose_stride(distance, strides, horizon):
+    """Smallest stride whose window spans `distance` steps, else the largest. distance [B] -> [B] int32."""
+    strides = jnp.asarray(sorted(strides), jnp.int32)
+    spans = (horizon - 1) * strides
+    idx = jnp.sum(spans[None, :] < distance[:, None], axis=1)
+    return strides[jnp.minimum(idx, len(strides) - 1)]
+
+
+def estimated_distance(pm, critic_params, obs, goal, fallback_stride):
+    if pm.critic_net is None:  # no critic: assume the coarsest level
+        return jnp.full(obs.shape[0], (pm.horizon - 1) * fallback_stride, jnp.float32)
+    return steps_to_goal(pm.critic_net.apply(critic_params, obs, goal), pm.discount)
+
+
+@functools.partial(jax.jit, static_argnames=('pm', 'pc', 'sigma', 'strides'))
+def hierarchical_plan(pm, params, critic_params, obs, goal, rng, *, pc, sigma, strides):
+    """obs, goal [B, obs] normalized -> (dense Plan at stride 1, coarse Plan, coarse stride [B], subgoal [B, obs])."""
+    k_coarse, k_dense = jax.random.split(rng)
+    dense_span = pm.horizon - 1
+    distance = estimated_distance(pm, critic_params, obs, goal, max(strides))
+    stride = choose_stride(distance, strides, pm.horizon)
+    coarse = plan(pm, params, critic_params, obs, goal, stride, k_coarse, pc=pc, sigma=sigma)
+    # The keyframe about one dense window ahead: index ceil((H - 1) / k), at most the last one.
+    j = jnp.minimum(jnp.ceil(dense_span / stride).astype(jnp.int32), pm.horizon - 1)
+    subgoal = coarse.states[jnp.arange(obs.shape[0]), j]
+    near = (stride <= 1) | (distance <= dense_span)
+    subgoal = jnp.where(near[:, None], goal, subgoal)
+    dense = plan(pm, params, critic_params, obs, subgoal, jnp.ones_like(stride), k_dense, pc=pc, sigma=sigma)
+    return dense, coarse, stride, subgoal

@@ -1,0 +1,1 @@
+"""OGBench evaluation protocol, metrics, published numbers, tables and plots."""

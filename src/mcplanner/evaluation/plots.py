@@ -1,0 +1,60 @@
+"""PNG pictures of plans: the maze, start, goal, coarse subgoals, the chosen dense plan and the executed path."""
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from mcplanner.storage import atomic_path  # noqa: E402
+
+
+def draw_maze(ax, geometry):
+    m = geometry.maze_map
+    u = geometry.unit
+    for i in range(m.shape[0]):
+        for j in range(m.shape[1]):
+            if m[i, j] == 1:
+                x, y = geometry.ij_to_xy((i, j))
+                ax.add_patch(plt.Rectangle((x - u / 2, y - u / 2), u, u, color='0.35', lw=0))
+    x0, y0 = geometry.ij_to_xy((0, 0))
+    x1, y1 = geometry.ij_to_xy((m.shape[0] - 1, m.shape[1] - 1))
+    ax.set_xlim(x0 - u / 2, x1 + u / 2)
+    ax.set_ylim(y0 - u / 2, y1 + u / 2)
+    ax.set_aspect('equal')
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def plot_plan(path, geometry, start, goal, coarse=None, dense=None, executed=None, title=''):
+    fig, ax = plt.subplots(figsize=(5, 5))
+    draw_maze(ax, geometry)
+    if executed is not None:
+        ax.plot(executed[:, 0], executed[:, 1], '-', color='tab:blue', lw=1.2, alpha=0.8, label='executed')
+    if coarse is not None:
+        ax.plot(coarse[:, 0], coarse[:, 1], 'o--', color='tab:orange', ms=3, lw=0.8, label='coarse plan')
+    if dense is not None:
+        ax.plot(dense[:, 0], dense[:, 1], '.-', color='tab:green', ms=3, lw=1.0, label='dense plan')
+    ax.plot(*start[:2], 'o', color='k', ms=8, label='start')
+    ax.plot(*goal[:2], '*', color='tab:red', ms=14, label='goal')
+    ax.legend(loc='upper right', fontsize=7, framealpha=0.8)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format='png', dpi=110)
+    plt.close(fig)
+
+
+def plot_success_bars(path, per_task, title=''):
+    fig, ax = plt.subplots(figsize=(5, 3))
+    names = list(per_task)
+    means = [np.mean(per_task[n]) for n in names]
+    stds = [np.std(per_task[n]) for n in names]
+    ax.bar(names, means, yerr=stds, color='tab:blue', capsize=3)
+    ax.set_ylim(0, 100)
+    ax.set_ylabel('success %')
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format='png', dpi=110)
+    plt.close(fig)

@@ -1,0 +1,52 @@
+"""OGBench's evaluation protocol: tasks 1-5, `episodes_per_task` episodes each, success as the env reports it,
+the env's own time limit; all episodes of all tasks run as one batch of envs."""
+
+import time
+
+import gymnasium
+import jax
+import numpy as np
+
+from mcplanner.control.closed_loop import run_episodes
+from mcplanner.data.registry import get_spec
+from mcplanner.planners.mcplanner import planner_model
+
+
+def make_eval_env(dataset):
+    spec = get_spec(dataset)
+    if spec.family == 'pointmaze':
+        import ogbench.locomaze  # noqa: F401
+    else:
+        import ogbench.manipspace  # noqa: F401
+    return gymnasium.make(spec.env_name)
+
+
+def evaluate(trained, tasks, episodes_per_task, seed, planner_config=None, show_progress=True):
+    """Returns per-task success rates (%) and the raw episode log of one evaluation seed."""
+    pc = planner_config or trained.config.planner
+    spec = get_spec(trained.dataset)
+    envs, resets, task_of = [], [], []
+    for task in tasks:
+        for ep in range(episodes_per_task):
+            envs.append(make_eval_env(trained.dataset))
+            resets.append(dict(seed=seed * 100_000 + task * 1000 + ep, options=dict(task_id=int(task))))
+            task_of.append(task)
+    np.random.seed(seed)  # the maze env draws its start/goal noise from numpy's global RNG
+    t0 = time.time()
+    pm = planner_model(trained)
+    strides = tuple(trained.config.model.strides)
+    log = run_episodes(envs, resets, trained, pm, pc, strides, jax.random.PRNGKey(seed), spec.eval_max_steps,
+                       show_progress)
+    for env in envs:
+        env.close()
+    task_of = np.asarray(task_of)
+    per_task = {f'task{t}': 100.0 * float(log.success[task_of == t].mean()) for t in tasks}
+    return {
+        'per_task_success': per_task,
+        'overall_success': float(np.mean(list(per_task.values()))),
+        'episodes': len(envs),
+        'eval_minutes': (time.time() - t0) / 60,
+        'planner_calls': log.planner_calls,
+        'plan_seconds': log.plan_seconds,
+        'mean_length': float(log.length.mean()),
+    }, log, task_of

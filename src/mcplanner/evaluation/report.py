@@ -1,0 +1,87 @@
+"""Evaluate one or more trained runs (training seeds) and write results.json, table.md and PNG plots."""
+
+import glob
+import json
+import os
+
+import numpy as np
+
+from mcplanner import hardware
+from mcplanner.data.maze_geometry import MazeGeometry
+from mcplanner.evaluation.plots import plot_plan, plot_success_bars
+from mcplanner.evaluation.protocol import evaluate, make_eval_env
+from mcplanner.evaluation.reference import PUBLISHED
+from mcplanner.evaluation.tables import results_table
+from mcplanner.storage import write_json, write_text
+from mcplanner.training.components import load_trained
+
+
+def train_minutes(workdir):
+    total = 0.0
+    for path in glob.glob(os.path.join(workdir, 'train_summary_*.json')):
+        with open(path) as f:
+            total += json.load(f)['minutes_this_call']
+    return round(total, 2)
+
+
+def evaluate_runs(workdirs, out_dir, tasks, episodes_per_task, eval_seed=0, planner_config=None, command=None,
+                  show_progress=True):
+    runs = []
+    plots_made = []
+    for w_idx, workdir in enumerate(workdirs):
+        trained = load_trained(workdir)
+        result, log, task_of = evaluate(trained, tasks, episodes_per_task, eval_seed, planner_config, show_progress)
+        result['workdir'] = workdir
+        result['train_seed'] = trained.config.train.seed
+        result['train_minutes'] = train_minutes(workdir)
+        result['checkpoint_step'] = trained.step
+        runs.append(result)
+        if w_idx == 0 and trained.dataset.startswith('pointmaze'):
+            env = make_eval_env(trained.dataset)
+            geometry = MazeGeometry.from_env(env)
+            env.close()
+            for task in tasks:
+                i = int(np.flatnonzero(task_of == task)[0])
+                path = os.path.join(out_dir, 'plots', f'task{task}.png')
+                fp = log.first_plan
+                plot_plan(path, geometry, log.paths[i][0], _goal_of(trained.dataset, task),
+                          coarse=fp['coarse'][i], dense=fp['dense'][i], executed=log.paths[i],
+                          title=f'{trained.dataset} task {task}: {"success" if log.success[i] else "failure"} '
+                                f'(coarse stride {int(fp["stride"][i])})')
+                plots_made.append(path)
+    per_task = {k: [r['per_task_success'][k] for r in runs] for k in runs[0]['per_task_success']}
+    overall = [r['overall_success'] for r in runs]
+    dataset = trained.dataset
+    summary = {
+        'dataset': dataset,
+        'overall_success_mean': float(np.mean(overall)),
+        'overall_success_std': float(np.std(overall)),
+        'per_task_success': {k: float(np.mean(v)) for k, v in per_task.items()},
+        'per_task_success_std': {k: float(np.std(v)) for k, v in per_task.items()},
+        'seeds': [r['train_seed'] for r in runs],
+        'eval_seed': eval_seed,
+        'episodes_per_task': episodes_per_task,
+        'config': trained.config.name,
+        'planner': trained.config.planner.__dict__ if planner_config is None else planner_config.__dict__,
+        'command': command,
+        'train_minutes': [r['train_minutes'] for r in runs],
+        'eval_minutes': [round(r['eval_minutes'], 2) for r in runs],
+        'runs': runs,
+        'paper_mcplanner': PUBLISHED.get(dataset, (None,))[0],
+        'best_published': PUBLISHED.get(dataset, (None, None))[1],
+        'hardware': hardware.describe(),
+    }
+    os.makedirs(out_dir, exist_ok=True)
+    write_json(os.path.join(out_dir, 'results.json'), summary)
+    write_text(os.path.join(out_dir, 'table.md'), results_table([summary]))
+    plot_success_bars(os.path.join(out_dir, 'plots', 'success.png'), per_task,
+                      f'{dataset}: {summary["overall_success_mean"]:.0f}% over {len(runs)} seed(s)')
+    summary['plots'] = plots_made
+    return summary
+
+
+def _goal_of(dataset, task):
+    env = make_eval_env(dataset)
+    info = env.unwrapped.task_infos[task - 1]
+    env.close()
+    return np.asarray(info['goal_xy'])

@@ -1,0 +1,20 @@
+"""The Markdown results table, laid out like the paper's Table 1, with published figures beside ours."""
+
+from mcplanner.evaluation.reference import PUBLISHED
+
+
+def results_table(rows):
+    """rows: dicts with dataset, overall_success_mean, overall_success_std, seeds, episodes_per_task."""
+    lines = [
+        '| Environment | Dataset | MCPlanner (ours) | seeds x episodes | MCPlanner (paper) | best published |',
+        '|---|---|---|---|---|---|',
+    ]
+    for r in rows:
+        env, _, rest = r['dataset'].partition('-')
+        paper, best, who = PUBLISHED.get(r['dataset'], (None, None, ''))
+        ours = f"{r['overall_success_mean']:.0f} ±{r['overall_success_std']:.0f}"
+        lines.append(
+            f"| {env} | {rest} | {ours} | {len(r['seeds'])} x {r['episodes_per_task'] * len(r['per_task_success'])} "
+            f"| {paper if paper is not None else '-'} | {best if best is not None else '-'} ({who}) |"
+        )
+    return '\n'.join(lines) + '\n'

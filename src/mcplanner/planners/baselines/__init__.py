@@ -1,0 +1,1 @@
+"""Baselines on the same backbone, one file each."""

@@ -1,0 +1,161 @@
+"""MCPlanner inference (Sec. 4.2, Alg. 2), batched over queries and candidates.
+
+For B queries (start, goal, stride) and N latent codes each:
+  1. x1 = prior(start, goal) + eps_n.
+  2. Coarse: x_{t_k} = G(x1, 1, t_k; c) for every coarse time in one batched call (Eq. 16).
+  3. Fine: x_{k,j} = G(x_{t_k}, t_k, t'_j; c) for fine times inside every interval, one batched call (Eq. 17).
+     The chain's last interval ends at t = 0: that endpoint is the candidate's plan tau_n.
+  4. Score s_n = ||s_T - s_goal||^2 - beta * v_n, with v_n the critic's feasibility of the plan's consecutive
+     keyframes (mean of V(tau_j, tau_{j+1}), about -stride where a step is feasible, far lower through a wall).
+  5. The top m are refined by r gradient steps on eps through G (jax.grad of the terminal error), rescored,
+     and the best of all N is returned.
+Everything here works in normalized coordinates.
+"""
+
+import dataclasses
+import functools
+
+import flax
+import jax
+import jax.numpy as jnp
+
+from mcplanner.gctm.model import condition
+from mcplanner.gctm.prior import linear_prior
+
+
+@flax.struct.dataclass
+class Plan:
+    states: jnp.ndarray  # [B, H, obs_dim] the chosen plan's states (normalized)
+    actions: jnp.ndarray  # [B, H, act_dim] its actions (normalized)
+    coarse_states: jnp.ndarray  # [B, K, H, obs_dim] the coarse queries x_{t_k} of the chosen candidate
+    score: jnp.ndarray  # [B] its final score (lower is better)
+    terminal_error: jnp.ndarray  # [B]
+    value: jnp.ndarray  # [B] the critic term v_n
+    candidate_scores: jnp.ndarray  # [B, N] scores of all candidates after refinement
+
+
+@dataclasses.dataclass(frozen=True)
+class PlannerModel:
+    """The parts of a trained run that planning needs (hashable statics + param pytrees passed separately)."""
+
+    gctm: object
+    critic_net: object | None
+    obs_dim: int
+    act_dim: int
+    horizon: int
+    discount: float
+
+
+def _fine_times(coarse, per_interval):
+    """[K, F] fine times inside each interval (t_{k+1}, t_k], the last of each = t_{k+1}."""
+    starts = jnp.concatenate([jnp.ones(1), coarse[:-1]])
+    frac = jnp.arange(1, per_interval + 1) / per_interval
+    return starts[:, None] + (coarse - starts)[:, None] * frac[None, :]
+
+
+def synthesize(pm, params, x1, cond, coarse, per_interval):
+    """x1 [M, H, D] -> (plan [M, H, D], coarse states [M, K, H, D]). Eq. 16 and Eq. 17, each one batched call."""
+    m, k = x1.shape[0], coarse.shape[0]
+    rep = lambda a: jnp.repeat(a, k, axis=0)  # noqa: E731  (sample-major: [m0k0, m0k1, ...])
+    t_k = jnp.tile(coarse, m)
+    xk = pm.gctm.G(params, rep(x1), jnp.ones(m * k), t_k, rep(cond)).reshape(m, k, *x1.shape[1:])
+    # Fine synthesis from each coarse state x_{t_k} into its interval (t_{k+1}, t_k]: start points are
+    # x1 for the first interval, then x_{t_1}, ..., x_{t_{K-1}}.
+    fine_t = _fine_times(coarse, per_interval)  # [K, F]
+    starts = jnp.concatenate([x1[:, None], xk[:, :-1]], axis=1)  # [M, K, H, D]
+    start_t = jnp.concatenate([jnp.ones(1), coarse[:-1]])
+    f = fine_t.shape[1]
+    xs = jnp.repeat(starts.reshape(m * k, *x1.shape[1:]), f, axis=0)
+    ts = jnp.repeat(jnp.tile(start_t, m), f)
+    ss = jnp.tile(fine_t.reshape(-1), m)
+    cs = jnp.repeat(cond, k * f, axis=0)
+    fine = pm.gctm.G(params, xs, ts, ss, cs).reshape(m, k, f, *x1.shape[1:])
+    return fine[:, -1, -1], xk
+
+
+def final_plan(pm, params, x1, cond, coarse):
+    """The plan as a function of x1 alone (for refinement gradients): G(G(x1, 1, t_{K-1}), t_{K-1}, 0)."""
+    m = x1.shape[0]
+    t_prev = jnp.full((m,), coarse[-2]) if coarse.shape[0] > 1 else jnp.ones((m,))
+    x_prev = pm.gctm.G(params, x1, jnp.ones((m,)), t_prev, cond)
+    return pm.gctm.G(params, x_prev, t_prev, jnp.full((m,), coarse[-1]), cond)
+
+
+def critic_feasibility(pm, critic_params, states):
+    """Mean V(tau_j, tau_{j+1}) over consecutive keyframes [M, H, obs] -> [M] (0 without a critic)."""
+    if pm.critic_net is None:
+        return jnp.zeros(states.shape[0])
+    a = states[:, :-1].reshape(-1, states.shape[-1])
+    b = states[:, 1:].reshape(-1, states.shape[-1])
+    return pm.critic_net.apply(critic_params, a, b).reshape(states.shape[0], -1).mean(-1)
+
+
+def _score(pm, critic_params, plans, goal, beta):
+    states = plans[..., : pm.obs_dim]
+    err = jnp.sum((states[:, -1] - goal) ** 2, axis=-1)
+    value = critic_feasibility(pm, critic_params, states)
+    return err - beta * value, err, value
+
+
+@functools.partial(jax.jit, static_argnames=('pm', 'pc', 'sigma'))
+def plan(pm, params, critic_params, start, goal, stride, rng, *, pc, sigma):
+    """Batched planning: start, goal [B, obs] (normalized), stride [B] int -> Plan. `pc`: PlannerConfig."""
+    b, n = start.shape[0], pc.num_candidates
+    d = pm.obs_dim + pm.act_dim
+    coarse = jnp.asarray(pc.coarse_times, jnp.float32)
+    base = linear_prior(start, goal, pm.horizon, pm.act_dim)  # [B, H, D]
+    cond = condition(start, goal, stride)
+    eps = sigma * jax.random.normal(rng, (b, n, pm.horizon, d))
+    flat = lambda a: a.reshape(b * n, *a.shape[2:])  # noqa: E731
+    base_n = jnp.repeat(base, n, axis=0)
+    cond_n = jnp.repeat(cond, n, axis=0)
+    goal_n = jnp.repeat(goal, n, axis=0)
+    plans, coarse_x = synthesize(pm, params, base_n + flat(eps), cond_n, coarse, pc.fine_per_interval)
+    score, err, value = (a.reshape(b, n) for a in _score(pm, critic_params, plans, goal_n, pc.beta))
+
+    m = min(pc.top_m, n)
+    if pc.refine_steps > 0 and m > 0:
+        _, top = jax.lax.top_k(-score, m)  # [B, m]
+        eps_top = jnp.take_along_axis(eps, top[:, :, None, None], axis=1)
+        base_m, cond_m = jnp.repeat(base, m, axis=0), jnp.repeat(cond, m, axis=0)
+        goal_m = jnp.repeat(goal, m, axis=0)
+
+        def terminal_error(e):  # Alg. 2 line 23: ||s_T(tau(eps)) - s_goal||^2, through G
+            p = final_plan(pm, params, base_m + e.reshape(b * m, *e.shape[2:]), cond_m, coarse)
+            return jnp.sum((p[:, -1, : pm.obs_dim] - goal_m) ** 2)
+
+        for _ in range(pc.refine_steps):
+            eps_top = eps_top - pc.refine_lr * jax.grad(terminal_error)(eps_top)
+        ref_plans, ref_coarse = synthesize(pm, params, base_m + eps_top.reshape(b * m, pm.horizon, d), cond_m,
+                                           coarse, pc.fine_per_interval)
+        r_score, r_err, r_value = (a.reshape(b, m) for a in _score(pm, critic_params, ref_plans, goal_m, pc.beta))
+        put = lambda full, part: full.at[jnp.arange(b)[:, None], top].set(part)  # noqa: E731
+        plans = put(plans.reshape(b, n, pm.horizon, d), ref_plans.reshape(b, m, pm.horizon, d)).reshape(b * n, -1, d)
+        coarse_x = put(coarse_x.reshape(b, n, *coarse_x.shape[1:]), ref_coarse.reshape(b, m, *ref_coarse.shape[1:]))
+        coarse_x = coarse_x.reshape(b * n, *coarse_x.shape[2:])
+        score, err, value = put(score, r_score), put(err, r_score * 0 + r_err), put(value, r_value)
+
+    best = jnp.argmin(score, axis=1)  # [B]
+    pick = lambda a: a.reshape(b, n, *a.shape[1:])[jnp.arange(b), best]  # noqa: E731
+    chosen = pick(plans)
+    return Plan(
+        states=chosen[..., : pm.obs_dim],
+        actions=chosen[..., pm.obs_dim :],
+        coarse_states=pick(coarse_x)[..., : pm.obs_dim],
+        score=score[jnp.arange(b), best],
+        terminal_error=err[jnp.arange(b), best],
+        value=value[jnp.arange(b), best],
+        candidate_scores=score,
+    )
+
+
+def planner_model(trained):
+    """PlannerModel of a TrainedModel (mcplanner.training.components.load_trained)."""
+    return PlannerModel(
+        gctm=trained.gctm,
+        critic_net=trained.critic_net,
+        obs_dim=trained.obs_dim,
+        act_dim=trained.act_dim,
+        horizon=trained.config.model.horizon,
+        discount=trained.config.critic.discount,
+    )
