@@ -1,0 +1,46 @@
+"""`mcplanner run`: the main job on the embedded default, data -> train -> eval -> report, resumable."""
+
+import os
+
+from mcplanner.cli.common import add_config_args, command_line, config_from_args, default_workdir
+from mcplanner.data.make import make_dataset
+from mcplanner.evaluation.report import evaluate_runs
+from mcplanner.training.loop import train
+
+
+def add_parser(sub):
+    p = sub.add_parser('run', help='main job: generate data, train, evaluate, report (default: PointMaze medium)',
+                       description='Generate the dataset (kept if present), train with --config (resuming a killed '
+                       'run), evaluate under the OGBench protocol, and print the results table.')
+    p.add_argument('--dataset', default='pointmaze-medium-navigate-v0')
+    p.add_argument('--episodes', type=int, default=None, help='dataset episodes (default: the published count)')
+    add_config_args(p)
+    p.add_argument('--workdir', default=None, help='default: runs/DATASET/CONFIG-seed0')
+    p.add_argument('--dataset-dir', default=None)
+    p.add_argument('--eval-episodes', type=int, default=None, help='episodes per task (default: 50)')
+    p.add_argument('--no-progress', action='store_true')
+    p.set_defaults(func=run)
+
+
+def run(args):
+    config = config_from_args(args)
+    progress = not args.no_progress
+    print(f'[1/3] data: {args.dataset}')
+    made = make_dataset(args.dataset, args.dataset_dir, args.episodes, seed=0, command=command_line(),
+                        show_progress=progress)
+    print(f'      {made["status"]}: {made["paths"][0]}')
+    workdir = args.workdir or default_workdir(args.dataset, config.name, config.train.seed)
+    print(f'[2/3] train: {config.name} config, {config.train.steps} steps -> {workdir}')
+    has_ckpt = os.path.isdir(os.path.join(workdir, 'checkpoints')) and os.listdir(os.path.join(workdir, 'checkpoints'))
+    train(config, args.dataset, workdir, args.dataset_dir, resume=bool(has_ckpt), show_progress=progress)
+    episodes = args.eval_episodes or config.eval.episodes_per_task
+    print(f'[3/3] eval: tasks {list(config.eval.tasks)}, {episodes} episodes each')
+    out = os.path.join(workdir, 'eval')
+    summary = evaluate_runs([workdir], out, config.eval.tasks, episodes, config.eval.seed, None, command_line(),
+                            show_progress=progress)
+    with open(os.path.join(out, 'table.md')) as f:
+        print(f.read())
+    for k, v in summary['per_task_success'].items():
+        print(f'  {k}: {v:.1f}%')
+    print(f'results: {out}/results.json  plots: {out}/plots/')
+    return 0

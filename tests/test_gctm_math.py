@@ -1,0 +1,126 @@
+"""The paper's math under jax.jit, against hand-computed values."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mcplanner.gctm.coupling import pair_latents, sinkhorn_plan
+from mcplanner.gctm.losses import control_orthogonality, pseudo_huber, squared_error
+from mcplanner.gctm.ode import heun_solve, heun_step
+from mcplanner.gctm.parametrization import G_from_g, preconditioning
+from mcplanner.gctm.prior import interpolate, linear_prior
+from mcplanner.gctm.time_grid import fm_time_grid, karras_sigmas, num_steps
+
+
+def test_G_identity_at_s_equals_t_and_g_at_s_zero():
+    x = jnp.arange(12.0).reshape(2, 3, 2)
+    g = -x + 5.0
+    t = jnp.array([0.7, 0.3])
+    np.testing.assert_allclose(jax.jit(G_from_g)(x, t, t, g), x)
+    np.testing.assert_allclose(jax.jit(G_from_g)(x, t, jnp.zeros(2), g), g)
+    # s = t/2 -> halfway between x and g
+    np.testing.assert_allclose(G_from_g(x, t, t / 2, g), 0.5 * x + 0.5 * g, rtol=1e-6)
+    # t = s = 0 stays finite and gives x
+    np.testing.assert_allclose(G_from_g(x, jnp.zeros(2), jnp.zeros(2), g), x)
+
+
+def test_time_grid_endpoints_and_monotone():
+    for n in (4, 8, 1024):
+        t = np.asarray(jax.jit(fm_time_grid, static_argnums=0)(n))
+        assert t.shape == (n + 1,) and t[0] == 0.0 and t[-1] == 1.0
+        assert (np.diff(t) > 0).all()
+    s = np.asarray(karras_sigmas(4))
+    assert s[0] == pytest.approx(0.002, rel=1e-5) and s[-1] == pytest.approx(80.0, rel=1e-5)
+    t = np.asarray(fm_time_grid(4))
+    assert t[1] == pytest.approx(s[1] / (1 + s[1]), rel=1e-6)
+
+
+def test_num_steps_doubles():
+    assert [num_steps(k, 4, 100_000, 1024) for k in (0, 99_999, 100_000, 250_000)] == [4, 4, 8, 16]
+    assert num_steps(10**7, 4, 100_000, 1024) == 1024
+
+
+def test_heun_exact_when_velocity_is_linear_in_time():
+    # g(x, t) = x - t (a + b t) gives dx/dt = a + b t: the trapezoid rule (Heun) integrates it exactly.
+    a, b = 0.7, -1.3
+    den = lambda x, t: x - (t * (a + b * t))[:, None, None]  # noqa: E731
+    x = jnp.ones((3, 4, 2))
+    t, u = jnp.array([0.9, 0.5, 0.3]), jnp.array([0.4, 0.1, 0.25])
+    out = jax.jit(lambda x: heun_step(den, x, t, u))(x)
+    exact = 1.0 + a * (u - t) + 0.5 * b * (u**2 - t**2)
+    np.testing.assert_allclose(out, np.broadcast_to(exact[:, None, None], x.shape), rtol=1e-5)
+    # chained steps with a no-op step (equal times)
+    times = jnp.stack([t, (t + u) / 2, (t + u) / 2, u])
+    np.testing.assert_allclose(heun_solve(den, x, times), out, rtol=1e-5)
+
+
+def test_euler_on_final_step_into_zero():
+    den = lambda x, t: jnp.zeros_like(x) + 2.0  # noqa: E731  (x0-prediction 2 everywhere)
+    x = jnp.full((1, 2, 1), 5.0)
+    out = heun_step(den, x, jnp.array([0.5]), jnp.array([0.0]))
+    # Euler: x + (0 - 0.5) * (5 - 2) / 0.5 = 2: straight to the prediction
+    np.testing.assert_allclose(out, 2.0)
+
+
+def test_pseudo_huber_exact():
+    a = jnp.zeros((2, 4, 4))
+    b = a.at[0].set(1.0)
+    c = 0.00054 * 4.0  # sqrt(16 elements)
+    np.testing.assert_allclose(jax.jit(pseudo_huber)(a, b), [np.sqrt(16 + c**2) - c, 0.0], rtol=1e-6)
+    np.testing.assert_allclose(squared_error(a, b), [16.0, 0.0])
+
+
+def test_prior_and_interpolant():
+    start, goal = jnp.array([[0.0, 0.0]]), jnp.array([[3.0, -6.0]])
+    x1 = linear_prior(start, goal, 4, 1)
+    np.testing.assert_allclose(x1[0, :, :2], [[0, 0], [1, -2], [2, -4], [3, -6]], atol=1e-6)
+    np.testing.assert_allclose(x1[0, :, 2], 0.0)
+    x0 = jnp.ones_like(x1)
+    np.testing.assert_allclose(interpolate(x0, x1, jnp.array([0.25])), 0.75 * x0 + 0.25 * x1)
+
+
+def test_preconditioning_limits():
+    c_in, c_skip, c_out = preconditioning(jnp.array([0.0, 1.0]), 2.0, 3.0, 1.5)
+    np.testing.assert_allclose(c_in, [1 / np.sqrt(2.0), 1 / np.sqrt(3.0)], rtol=1e-6)
+    np.testing.assert_allclose(c_skip, [1.0, 1.5 / 3.0], rtol=1e-6)  # at t=1: Cov(x0, x1) / Var(x1)
+    np.testing.assert_allclose(c_out[1], np.sqrt(2.0 - 1.5**2 / 3.0), rtol=1e-6)
+
+
+def test_sinkhorn_recovers_identity_on_separated_batch():
+    x = jnp.arange(6.0)[:, None] * 10.0
+    y = x + 0.1
+    cost = jnp.sum((x[:, None] - y[None]) ** 2, -1)
+    plan = np.asarray(jax.jit(sinkhorn_plan)(cost))
+    np.testing.assert_allclose(plan.sum(1), 1 / 6, rtol=1e-3)
+    np.testing.assert_array_equal(plan.argmax(1), np.arange(6))
+    assert np.diag(plan).sum() > 0.99
+
+
+def test_pair_latents_matches_residual_directions():
+    # Trajectories deviate from their priors along +e, the latents are a shuffled copy: OT un-shuffles them.
+    rng = np.random.default_rng(0)
+    resid = rng.normal(size=(8, 4, 2)).astype(np.float32) * 3
+    base = rng.normal(size=(8, 4, 2)).astype(np.float32)
+    perm = rng.permutation(8)
+    eps = jnp.asarray(resid[perm])
+    paired, _ = pair_latents(jnp.asarray(base + resid), jnp.asarray(base), eps, jax.random.PRNGKey(0))
+    np.testing.assert_allclose(paired, resid, rtol=1e-5)
+
+
+def test_control_loss_zero_for_orthogonal_columns_and_unbiased_otherwise():
+    d = 6
+    q, _ = np.linalg.qr(np.random.default_rng(0).normal(size=(d, d)))
+    ortho = lambda e: e.reshape(e.shape[0], -1) @ jnp.asarray(q.T, jnp.float32)  # noqa: E731  J = Q
+    eps = jnp.zeros((3, d))
+    est = jax.jit(lambda k: control_orthogonality(ortho, eps, k))
+    for i in range(5):
+        np.testing.assert_allclose(est(jax.random.PRNGKey(i)), 0.0, atol=1e-9)
+    m = np.random.default_rng(1).normal(size=(d, d)).astype(np.float32)
+    lin = lambda e: e.reshape(e.shape[0], -1) @ jnp.asarray(m.T)  # noqa: E731  J = M
+    a = m.T @ m
+    exact = (a**2).sum() - (np.diag(a) ** 2).sum()
+    keys = jax.random.split(jax.random.PRNGKey(0), 4000)
+    draws = jax.vmap(lambda k: control_orthogonality(lin, jnp.zeros((1, d)), k)[0])(keys)
+    assert float(draws.mean()) == pytest.approx(exact, rel=0.1)
+    assert exact > 1.0
