@@ -7,8 +7,8 @@ For B queries (start, goal, stride) and N latent codes each:
      The chain's last interval ends at t = 0: that endpoint is the candidate's plan tau_n.
   4. Score s_n = ||s_T - s_goal||^2 - beta * v_n, with v_n the critic's feasibility of the plan's consecutive
      keyframes (mean of V(tau_j, tau_{j+1}), about -stride where a step is feasible, far lower through a wall).
-  5. The top m are refined by r gradient steps on eps through G (jax.grad of the terminal error), rescored,
-     and the best of all N is returned.
+  5. The top m are refined by r gradient steps on eps through G (jax.grad of the terminal error), rescored
+     (a refined candidate is kept where it scores better than its original), and the best of all N is returned.
 Everything here works in normalized coordinates.
 """
 
@@ -129,11 +129,19 @@ def plan(pm, params, critic_params, start, goal, stride, rng, *, pc, sigma):
         ref_plans, ref_coarse = synthesize(pm, params, base_m + eps_top.reshape(b * m, pm.horizon, d), cond_m,
                                            coarse, pc.fine_per_interval)
         r_score, r_err, r_value = (a.reshape(b, m) for a in _score(pm, critic_params, ref_plans, goal_m, pc.beta))
-        put = lambda full, part: full.at[jnp.arange(b)[:, None], top].set(part)  # noqa: E731
+        # A refined candidate replaces its original only where it scores better: a too-large step never hurts.
+        better = r_score < jnp.take_along_axis(score, top, axis=1)  # [B, m]
+        rows = jnp.arange(b)[:, None]
+
+        def put(full, part):
+            old = full[rows, top]
+            mask = better.reshape(better.shape + (1,) * (old.ndim - 2))
+            return full.at[rows, top].set(jnp.where(mask, part, old))
+
         plans = put(plans.reshape(b, n, pm.horizon, d), ref_plans.reshape(b, m, pm.horizon, d)).reshape(b * n, -1, d)
         coarse_x = put(coarse_x.reshape(b, n, *coarse_x.shape[1:]), ref_coarse.reshape(b, m, *ref_coarse.shape[1:]))
         coarse_x = coarse_x.reshape(b * n, *coarse_x.shape[2:])
-        score, err, value = put(score, r_score), put(err, r_score * 0 + r_err), put(value, r_value)
+        score, err, value = put(score, r_score), put(err, r_err), put(value, r_value)
 
     best = jnp.argmin(score, axis=1)  # [B]
     pick = lambda a: a.reshape(b, n, *a.shape[1:])[jnp.arange(b), best]  # noqa: E731

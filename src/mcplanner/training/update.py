@@ -102,7 +102,7 @@ def update(state, batch, goal_batch, *, gctm, tx, train_config, critic_config, a
     params = optax.apply_updates(state.params, updates)
     ema_params = optax.incremental_update(params, state.ema_params, step_size=1.0 - train_config.ema)
     metrics = {f'train/{k}': v for k, v in terms.items()}
-    metrics['train/grad_norm'] = optax.global_norm(grads)
+    metrics['train/grad_norm'] = optax.tree.norm(grads)
     critic = state.critic
     if critic is not None:
         critic, critic_metrics = critic_update.step(critic, goal_batch, critic_config)

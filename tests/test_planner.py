@@ -1,0 +1,91 @@
+"""Planner contracts: shapes and finiteness, batched == per-candidate loop, refinement lowers terminal error."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mcplanner.control.hierarchy import choose_stride, hierarchical_plan
+from mcplanner.planners.mcplanner import PlannerModel, final_plan, plan, planner_model, synthesize
+from mcplanner.training.components import load_trained
+
+
+@pytest.fixture(scope='module')
+def trained(tiny_run):
+    return load_trained(tiny_run)
+
+
+def test_plan_shapes_and_finite(trained):
+    pm = planner_model(trained)
+    pc = trained.config.planner
+    b, h = 3, trained.config.model.horizon
+    start = jnp.asarray(np.random.default_rng(0).normal(size=(b, 2)), jnp.float32)
+    goal = start + 1.0
+    p = plan(pm, trained.params, trained.critic_params, start, goal, jnp.array([1, 4, 4]), jax.random.PRNGKey(0),
+             pc=pc, sigma=0.05)
+    assert p.states.shape == (b, h, 2) and p.actions.shape == (b, h, 2)
+    assert p.coarse_states.shape == (b, len(pc.coarse_times), h, 2)
+    assert p.candidate_scores.shape == (b, pc.num_candidates)
+    for leaf in jax.tree.leaves(p):
+        assert np.isfinite(np.asarray(leaf)).all()
+    np.testing.assert_allclose(p.score, p.candidate_scores.min(1), rtol=1e-6)
+    dense, coarse, stride, subgoal = hierarchical_plan(pm, trained.params, trained.critic_params, start, goal,
+                                                       jax.random.PRNGKey(1), pc=pc, sigma=0.05, strides=(1, 4))
+    assert dense.states.shape == (b, h, 2) and subgoal.shape == (b, 2) and stride.shape == (b,)
+    assert set(np.asarray(stride).tolist()) <= {1, 4}
+
+
+def test_batched_synthesis_equals_per_candidate_loop(trained):
+    pm = planner_model(trained)
+    pc = trained.config.planner
+    h, d = trained.config.model.horizon, 4
+    rng = np.random.default_rng(0)
+    x1 = jnp.asarray(rng.normal(size=(5, h, d)), jnp.float32)
+    cond = jnp.asarray(rng.normal(size=(5, 5)), jnp.float32)
+    coarse = jnp.asarray(pc.coarse_times, jnp.float32)
+    batched, batched_coarse = synthesize(pm, trained.params, x1, cond, coarse, pc.fine_per_interval)
+    for i in range(5):
+        one, one_coarse = synthesize(pm, trained.params, x1[i:i + 1], cond[i:i + 1], coarse, pc.fine_per_interval)
+        np.testing.assert_allclose(batched[i], one[0], rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(batched_coarse[i], one_coarse[0], rtol=1e-4, atol=1e-5)
+        # Each coarse state is a direct query G(x1, 1, t_k) (Eq. 16).
+        for k, t in enumerate(pc.coarse_times):
+            direct = pm.gctm.G(trained.params, x1[i:i + 1], jnp.ones(1), jnp.full((1,), t), cond[i:i + 1])
+            np.testing.assert_allclose(batched_coarse[i, k], direct[0], rtol=1e-4, atol=1e-5)
+    # The plan is the chain's endpoint at t = 0, the same function that refinement differentiates.
+    np.testing.assert_allclose(batched, final_plan(pm, trained.params, x1, cond, coarse), rtol=1e-4, atol=1e-5)
+
+
+@dataclasses.dataclass(frozen=True)
+class ToyGCTM:
+    """G(x, t, s) = x + (t - s) * A x-independent drift toward zero actions: a smooth, eps-dependent toy map."""
+
+    def G(self, params, x, t, s, cond):
+        w = params['w']
+        return x + ((t - s)[:, None, None]) * jnp.tanh(w * x)
+
+
+def test_refinement_lowers_terminal_error():
+    pm = PlannerModel(gctm=ToyGCTM(), critic_net=None, obs_dim=2, act_dim=1, horizon=6, discount=0.99)
+    from mcplanner.configs import PlannerConfig
+
+    base = PlannerConfig(num_candidates=8, top_m=8, refine_steps=0, refine_lr=0.1, beta=0.0)
+    start = jnp.zeros((4, 2))
+    goal = jnp.asarray(np.random.default_rng(0).normal(size=(4, 2)), jnp.float32)
+    params = {'w': jnp.float32(0.8)}
+    stride = jnp.ones(4, jnp.int32)
+    key = jax.random.PRNGKey(3)
+    p0 = plan(pm, params, None, start, goal, stride, key, pc=base, sigma=0.3)
+    p2 = plan(pm, params, None, start, goal, stride, key, pc=dataclasses.replace(base, refine_steps=2), sigma=0.3)
+    assert (np.asarray(p2.terminal_error) < np.asarray(p0.terminal_error)).all()
+    # A huge step makes the refined candidates worse: they are rejected, so the result is never worse.
+    p_big = plan(pm, params, None, start, goal, stride, key, pc=dataclasses.replace(base, refine_steps=2,
+                                                                                   refine_lr=50.0), sigma=0.3)
+    assert (np.asarray(p_big.terminal_error) <= np.asarray(p0.terminal_error) + 1e-6).all()
+
+
+def test_choose_stride():
+    d = jnp.array([0.0, 31.0, 32.0, 100.0, 500.0, 10_000.0])
+    np.testing.assert_array_equal(choose_stride(d, (1, 4, 16), 32), [1, 1, 4, 4, 16, 16])

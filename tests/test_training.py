@@ -1,0 +1,143 @@
+"""The jitted update: EMA formula, no gradient into the teacher, exact resume, NaN stop, loss goes down."""
+
+import dataclasses
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mcplanner import configs
+from mcplanner.gctm.model import make_gctm
+from mcplanner.training import loop
+from mcplanner.training.components import init_state, load_trained
+from mcplanner.training.logger import read_csv
+from mcplanner.training.update import gctm_losses, update
+
+STATS = {'var0': 1.0, 'var1': 0.9, 'cov01': 0.8}
+
+
+def batch_of(config, b=8, obs_dim=2, act_dim=2, seed=0):
+    rng = np.random.default_rng(seed)
+    h = config.model.horizon
+    states = rng.normal(size=(b, h, obs_dim)).astype(np.float32)
+    batch = {'states': states, 'actions': rng.uniform(-1, 1, (b, h, act_dim)).astype(np.float32),
+             'start': states[:, 0], 'goal': states[:, -1], 'stride': np.full(b, 4, np.int32)}
+    goal_batch = {'obs': states[:, 0], 'next_obs': states[:, 1], 'goal': states[:, -1],
+                  'reward': -np.ones(b, np.float32), 'mask': np.ones(b, np.float32)}
+    return batch, goal_batch
+
+
+@pytest.fixture(scope='module')
+def setup(tiny_config):
+    gctm = make_gctm(tiny_config.model, 4, STATS)
+    state, tx = init_state(tiny_config, gctm, 2, 2)
+    return tiny_config, gctm, state, tx
+
+
+def test_no_gradient_into_ema_teacher(setup):
+    config, gctm, state, _ = setup
+    batch, _ = batch_of(config)
+    # Perturb the EMA params so that the teacher differs from the student, then differentiate w.r.t. the EMA.
+    ema = jax.tree.map(lambda p: p + 0.01, state.params)
+    grads = jax.grad(lambda e: gctm_losses(gctm, config.train, 2, state.params, e, batch, jax.random.PRNGKey(0),
+                                           4)[0])(ema)
+    assert all(float(jnp.abs(g).max()) == 0.0 for g in jax.tree.leaves(grads))
+
+
+def test_all_loss_terms_present_and_finite(setup):
+    config, gctm, state, _ = setup
+    batch, _ = batch_of(config)
+    total, terms = gctm_losses(gctm, config.train, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(1), 4)
+    for k in ('gctm_loss', 'fm_loss', 'ms_loss', 'ctrl_loss', 'loss'):
+        assert np.isfinite(float(terms[k]))
+    tc = config.train
+    expected = (terms['gctm_loss'] + tc.lambda_fm * terms['fm_loss'] + tc.lambda_ms * terms['ms_loss']
+                + tc.lambda_ctrl * terms['ctrl_loss'])
+    assert float(total) == pytest.approx(float(expected), rel=1e-6)
+
+
+def test_ablation_switches_drop_terms(setup):
+    config, gctm, state, _ = setup
+    tc = dataclasses.replace(config.train, use_ms=False, use_ctrl=False, ot=False)
+    batch, _ = batch_of(config)
+    total, terms = gctm_losses(gctm, tc, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(1), 4)
+    assert 'ms_loss' not in terms and 'ctrl_loss' not in terms
+    assert float(total) == pytest.approx(float(terms['gctm_loss'] + tc.lambda_fm * terms['fm_loss']), rel=1e-6)
+
+
+def test_ot_lowers_transport_cost(setup):
+    config, gctm, state, _ = setup
+    batch, _ = batch_of(config, b=32)
+    costs = {}
+    for ot in (True, False):
+        tc = dataclasses.replace(config.train, ot=ot)
+        vals = [gctm_losses(gctm, tc, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(i), 4)[1][
+            'transport_cost'] for i in range(4)]
+        costs[ot] = float(np.mean(vals))
+    assert costs[True] < costs[False]
+
+
+def test_ema_update_formula(setup):
+    config, gctm, state, tx = setup
+    batch, goal_batch = batch_of(config)
+    new, metrics = update(state, batch, goal_batch, gctm=gctm, tx=tx, train_config=config.train,
+                          critic_config=config.critic, act_dim=2, n=4)
+    a = config.train.ema
+    for p_new, e_old, e_new in zip(jax.tree.leaves(new.params), jax.tree.leaves(state.ema_params),
+                                   jax.tree.leaves(new.ema_params), strict=True):
+        np.testing.assert_allclose(e_new, a * e_old + (1 - a) * p_new, rtol=1e-6, atol=1e-7)
+    assert int(new.step) == 1 and np.isfinite(float(metrics['train/grad_norm']))
+    assert 'critic/value_loss' in metrics
+
+
+def test_smoke_training_lowers_the_loss(tmp_path, data_dir, tiny_config):
+    config = configs.apply_overrides(tiny_config, {'train.steps': 200, 'train.log_every': 20,
+                                                   'train.lr_base': 0.05, 'train.ckpt_every': 200})
+    loop.train(config, 'pointmaze-medium-navigate-v0', str(tmp_path), data_dir, show_progress=False)
+    rows = read_csv(str(tmp_path / 'metrics.csv'))
+    loss = [float(r['train/loss']) for r in rows]
+    assert np.mean(loss[-2:]) < 0.75 * np.mean(loss[:2]), loss
+
+
+def test_resume_continues_exactly(tmp_path, data_dir, tiny_config, tiny_run):
+    """20 steps in one go (tiny_run) == 10 steps, stop, resume to 20."""
+    workdir = str(tmp_path / 'split')
+    loop.train(tiny_config, 'pointmaze-medium-navigate-v0', workdir, data_dir, show_progress=False, stop_after=10)
+    loop.train(tiny_config, 'pointmaze-medium-navigate-v0', workdir, data_dir, show_progress=False, resume=True)
+    whole = read_csv(os.path.join(tiny_run, 'metrics.csv'))
+    split = read_csv(os.path.join(workdir, 'metrics.csv'))
+    assert [r['step'] for r in whole] == [r['step'] for r in split]
+    for a, b in zip(whole, split, strict=True):
+        for k in a:
+            if k.startswith(('train/', 'val/', 'critic/')):
+                assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-5, abs=1e-7), (a['step'], k)
+    p1, p2 = load_trained(tiny_run).params, load_trained(workdir).params
+    for x, y in zip(jax.tree.leaves(p1), jax.tree.leaves(p2), strict=True):
+        np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-7)
+
+
+def test_existing_run_needs_resume_flag(data_dir, tiny_config, tiny_run):
+    from mcplanner.errors import UserError
+
+    with pytest.raises(UserError, match='--resume'):
+        loop.train(tiny_config, 'pointmaze-medium-navigate-v0', tiny_run, data_dir, show_progress=False)
+
+
+def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path, data_dir, tiny_config, monkeypatch):
+    real = loop.update
+    calls = []
+
+    def poisoned(state, *a, **k):
+        new, metrics = real(state, *a, **k)
+        calls.append(1)
+        if len(calls) > 12:
+            metrics = dict(metrics, **{'train/loss': jnp.nan})
+        return new, metrics
+
+    monkeypatch.setattr(loop, 'update', poisoned)
+    with pytest.raises(loop.NonFiniteLoss, match='step 10'):
+        loop.train(tiny_config, 'pointmaze-medium-navigate-v0', str(tmp_path), data_dir, show_progress=False)
+    ckpts = sorted(os.listdir(tmp_path / 'checkpoints'))
+    assert ckpts == ['10']
