@@ -35,14 +35,17 @@ def bench_config(name, repeats):
     stats = {'var0': 1.0, 'var1': 0.9, 'cov01': 0.8}
     gctm = make_gctm(config.model, OBS_DIM + ACT_DIM, stats)
     rng = np.random.default_rng(0)
-    batch, goal_batch = synthetic_batches(rng, config.train.batch_size, config.model.horizon, OBS_DIM, ACT_DIM,
-                                          config.model.strides)
+    batch, goal_batch = synthetic_batches(
+        rng, config.train.batch_size, config.model.horizon, OBS_DIM, ACT_DIM, config.model.strides
+    )
     state_nc, tx = init_state(no_critic, gctm, OBS_DIM, ACT_DIM)
     state_c, _ = init_state(config, gctm, OBS_DIM, ACT_DIM)
     static = dict(gctm=gctm, tx=tx, train_config=config.train, act_dim=ACT_DIM, n=config.train.n0)
     key = jax.random.PRNGKey(0)
     fns = {
-        'mcplanner': lambda: update(state_nc, batch, goal_batch, critic_config=config.critic, **static)[1]['train/loss'],
+        'mcplanner': lambda: update(state_nc, batch, goal_batch, critic_config=config.critic, **static)[1][
+            'train/loss'
+        ],
         'mcplanner+critic': lambda: update(state_c, batch, goal_batch, critic_config=config.critic, **static)[1][
             'train/loss'
         ],
@@ -74,14 +77,19 @@ def main():
     peak = matmul_peak_flops()
     rows = [bench_config(name, args.repeats) for name in args.configs]
     for r in rows:
-        achieved = r['flops_per_update']['mcplanner'] * r['steps_per_s']['mcplanner'] if r['flops_per_update'][
-            'mcplanner'] else None
+        achieved = (
+            r['flops_per_update']['mcplanner'] * r['steps_per_s']['mcplanner']
+            if r['flops_per_update']['mcplanner']
+            else None
+        )
         r['fraction_of_peak'] = achieved / peak if achieved else None
-        print(f"{r['config']:6s} MCPlanner {r['steps_per_s']['mcplanner']:7.1f} steps/s "
-              f"(+critic {r['steps_per_s']['mcplanner+critic']:7.1f})  FM {r['steps_per_s']['fm']:7.1f} steps/s  "
-              f"ratio {r['update_cost_ratio_vs_fm']:.2f}x  FLOPs ratio {r['flops_ratio_vs_fm'] or float('nan'):.2f}x  "
-              f"{(r['flops_per_update']['mcplanner'] or 0) / 1e9:.3f} GFLOP/update  "
-              f"{100 * (r['fraction_of_peak'] or 0):.1f}% of peak")
+        print(
+            f'{r["config"]:6s} MCPlanner {r["steps_per_s"]["mcplanner"]:7.1f} steps/s '
+            f'(+critic {r["steps_per_s"]["mcplanner+critic"]:7.1f})  FM {r["steps_per_s"]["fm"]:7.1f} steps/s  '
+            f'ratio {r["update_cost_ratio_vs_fm"]:.2f}x  FLOPs ratio {r["flops_ratio_vs_fm"] or float("nan"):.2f}x  '
+            f'{(r["flops_per_update"]["mcplanner"] or 0) / 1e9:.3f} GFLOP/update  '
+            f'{100 * (r["fraction_of_peak"] or 0):.1f}% of peak'
+        )
     print(f'measured float32 matmul peak: {peak / 1e9:.1f} GFLOP/s')
     out = {
         'hardware': hardware.describe(),

@@ -35,14 +35,22 @@ def test_success_counted_as_env_reports(tiny_run, monkeypatch):
 
     def fake_plan(pm, params, critic_params, obs, goal, rng, **kw):
         b = obs.shape[0]
-        p = Plan(jax.numpy.zeros((b, h, 2)), jax.numpy.zeros((b, h, 2)), jax.numpy.zeros((b, 5, h, 2)),
-                 jax.numpy.zeros(b), jax.numpy.zeros(b), jax.numpy.zeros(b), jax.numpy.zeros((b, 4)))
+        p = Plan(
+            jax.numpy.zeros((b, h, 2)),
+            jax.numpy.zeros((b, h, 2)),
+            jax.numpy.zeros((b, 5, h, 2)),
+            jax.numpy.zeros(b),
+            jax.numpy.zeros(b),
+            jax.numpy.zeros(b),
+            jax.numpy.zeros((b, 4)),
+        )
         return p, p, jax.numpy.ones(b, jax.numpy.int32), goal
 
     monkeypatch.setattr(closed_loop, 'hierarchical_plan', fake_plan)
     envs = [ScriptedEnv(5, 20), ScriptedEnv(None, 20), ScriptedEnv(20, 20), ScriptedEnv(21, 20)]
-    log = closed_loop.run_episodes(envs, [{}] * 4, trained, None, trained.config.planner, (1,),
-                                   jax.random.PRNGKey(0), 20, show_progress=False)
+    log = closed_loop.run_episodes(
+        envs, [{}] * 4, trained, None, trained.config.planner, (1,), jax.random.PRNGKey(0), 20, show_progress=False
+    )
     np.testing.assert_array_equal(log.success, [True, False, True, False])
     np.testing.assert_array_equal(log.length, [5, 20, 20, 20])
 

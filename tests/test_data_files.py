@@ -36,8 +36,9 @@ def test_files_have_ogbench_keys_and_dtypes(data_dir):
         assert np.abs(f['actions']).max() <= 1.0
 
 
-@pytest.mark.parametrize('name,episodes,length', [('pointmaze-medium-navigate-v0', 4, 1001),
-                                                   ('pointmaze-medium-stitch-v0', 10, 201)])
+@pytest.mark.parametrize(
+    'name,episodes,length', [('pointmaze-medium-navigate-v0', 4, 1001), ('pointmaze-medium-stitch-v0', 10, 201)]
+)
 def test_episode_counts_and_lengths_match_protocol(data_dir, name, episodes, length):
     train, val = files.load_pair(name, data_dir)
     starts, ends = files.episode_bounds(train['terminals'])
@@ -49,10 +50,14 @@ def test_episode_counts_and_lengths_match_protocol(data_dir, name, episodes, len
 
 
 def test_published_sizes_in_registry():
-    assert (DATASETS['pointmaze-medium-navigate-v0'].episodes, DATASETS['pointmaze-medium-navigate-v0'].episode_steps) \
-        == (1000, 1001)
-    assert (DATASETS['pointmaze-giant-navigate-v0'].episodes, DATASETS['pointmaze-giant-navigate-v0'].episode_steps) \
-        == (500, 2001)
+    assert (
+        DATASETS['pointmaze-medium-navigate-v0'].episodes,
+        DATASETS['pointmaze-medium-navigate-v0'].episode_steps,
+    ) == (1000, 1001)
+    assert (
+        DATASETS['pointmaze-giant-navigate-v0'].episodes,
+        DATASETS['pointmaze-giant-navigate-v0'].episode_steps,
+    ) == (500, 2001)
     for m in ('medium', 'large', 'giant', 'teleport'):
         spec = DATASETS[f'pointmaze-{m}-stitch-v0']
         assert (spec.episodes, spec.episode_steps, spec.val_episodes) == (5000, 201, 500)
@@ -148,8 +153,10 @@ def test_crash_while_saving_leaves_no_loadable_file(tmp_path, monkeypatch):
 
 def test_killed_generation_leaves_no_loadable_file(tmp_path):
     d = str(tmp_path)
-    code = ('from mcplanner.data.make import make_dataset; '
-            f'make_dataset("pointmaze-medium-navigate-v0", {d!r}, episodes=200, show_progress=False)')
+    code = (
+        'from mcplanner.data.make import make_dataset; '
+        f'make_dataset("pointmaze-medium-navigate-v0", {d!r}, episodes=200, show_progress=False)'
+    )
     proc = subprocess.Popen([sys.executable, '-c', code])
     time.sleep(6)
     proc.send_signal(signal.SIGKILL)

@@ -23,16 +23,26 @@ def test_plan_shapes_and_finite(trained):
     b, h = 3, trained.config.model.horizon
     start = jnp.asarray(np.random.default_rng(0).normal(size=(b, 2)), jnp.float32)
     goal = start + 1.0
-    p = plan(pm, trained.params, trained.critic_params, start, goal, jnp.array([1, 4, 4]), jax.random.PRNGKey(0),
-             pc=pc, sigma=0.05)
+    p = plan(
+        pm,
+        trained.params,
+        trained.critic_params,
+        start,
+        goal,
+        jnp.array([1, 4, 4]),
+        jax.random.PRNGKey(0),
+        pc=pc,
+        sigma=0.05,
+    )
     assert p.states.shape == (b, h, 2) and p.actions.shape == (b, h, 2)
     assert p.coarse_states.shape == (b, len(pc.coarse_times), h, 2)
     assert p.candidate_scores.shape == (b, pc.num_candidates)
     for leaf in jax.tree.leaves(p):
         assert np.isfinite(np.asarray(leaf)).all()
     np.testing.assert_allclose(p.score, p.candidate_scores.min(1), rtol=1e-6)
-    dense, coarse, stride, subgoal = hierarchical_plan(pm, trained.params, trained.critic_params, start, goal,
-                                                       jax.random.PRNGKey(1), pc=pc, sigma=0.05, strides=(1, 4))
+    dense, coarse, stride, subgoal = hierarchical_plan(
+        pm, trained.params, trained.critic_params, start, goal, jax.random.PRNGKey(1), pc=pc, sigma=0.05, strides=(1, 4)
+    )
     assert dense.states.shape == (b, h, 2) and subgoal.shape == (b, 2) and stride.shape == (b,)
     assert set(np.asarray(stride).tolist()) <= {1, 4}
 
@@ -47,12 +57,12 @@ def test_batched_synthesis_equals_per_candidate_loop(trained):
     coarse = jnp.asarray(pc.coarse_times, jnp.float32)
     batched, batched_coarse = synthesize(pm, trained.params, x1, cond, coarse, pc.fine_per_interval)
     for i in range(5):
-        one, one_coarse = synthesize(pm, trained.params, x1[i:i + 1], cond[i:i + 1], coarse, pc.fine_per_interval)
+        one, one_coarse = synthesize(pm, trained.params, x1[i : i + 1], cond[i : i + 1], coarse, pc.fine_per_interval)
         np.testing.assert_allclose(batched[i], one[0], rtol=1e-4, atol=1e-5)
         np.testing.assert_allclose(batched_coarse[i], one_coarse[0], rtol=1e-4, atol=1e-5)
         # Each coarse state is a direct query G(x1, 1, t_k) (Eq. 16).
         for k, t in enumerate(pc.coarse_times):
-            direct = pm.gctm.G(trained.params, x1[i:i + 1], jnp.ones(1), jnp.full((1,), t), cond[i:i + 1])
+            direct = pm.gctm.G(trained.params, x1[i : i + 1], jnp.ones(1), jnp.full((1,), t), cond[i : i + 1])
             np.testing.assert_allclose(batched_coarse[i, k], direct[0], rtol=1e-4, atol=1e-5)
     # The plan is the chain's endpoint at t = 0, the same function that refinement differentiates.
     np.testing.assert_allclose(batched, final_plan(pm, trained.params, x1, cond, coarse), rtol=1e-4, atol=1e-5)
@@ -81,8 +91,17 @@ def test_refinement_lowers_terminal_error():
     p2 = plan(pm, params, None, start, goal, stride, key, pc=dataclasses.replace(base, refine_steps=2), sigma=0.3)
     assert (np.asarray(p2.terminal_error) < np.asarray(p0.terminal_error)).all()
     # A huge step makes the refined candidates worse: they are rejected, so the result is never worse.
-    p_big = plan(pm, params, None, start, goal, stride, key, pc=dataclasses.replace(base, refine_steps=2,
-                                                                                   refine_lr=50.0), sigma=0.3)
+    p_big = plan(
+        pm,
+        params,
+        None,
+        start,
+        goal,
+        stride,
+        key,
+        pc=dataclasses.replace(base, refine_steps=2, refine_lr=50.0),
+        sigma=0.3,
+    )
     assert (np.asarray(p_big.terminal_error) <= np.asarray(p0.terminal_error) + 1e-6).all()
 
 

@@ -20,8 +20,9 @@ def synthetic(lengths, obs_dim=2):
 
 def identity_normalizer(obs_dim=2, act_dim=2):
     one = np.ones
-    return Normalizer(np.zeros(obs_dim, np.float32), one(obs_dim, np.float32), np.zeros(act_dim, np.float32),
-                      one(act_dim, np.float32))
+    return Normalizer(
+        np.zeros(obs_dim, np.float32), one(obs_dim, np.float32), np.zeros(act_dim, np.float32), one(act_dim, np.float32)
+    )
 
 
 def test_windows_never_cross_episodes():

@@ -22,10 +22,20 @@ def batch_of(config, b=8, obs_dim=2, act_dim=2, seed=0):
     rng = np.random.default_rng(seed)
     h = config.model.horizon
     states = rng.normal(size=(b, h, obs_dim)).astype(np.float32)
-    batch = {'states': states, 'actions': rng.uniform(-1, 1, (b, h, act_dim)).astype(np.float32),
-             'start': states[:, 0], 'goal': states[:, -1], 'stride': np.full(b, 4, np.int32)}
-    goal_batch = {'obs': states[:, 0], 'next_obs': states[:, 1], 'goal': states[:, -1],
-                  'reward': -np.ones(b, np.float32), 'mask': np.ones(b, np.float32)}
+    batch = {
+        'states': states,
+        'actions': rng.uniform(-1, 1, (b, h, act_dim)).astype(np.float32),
+        'start': states[:, 0],
+        'goal': states[:, -1],
+        'stride': np.full(b, 4, np.int32),
+    }
+    goal_batch = {
+        'obs': states[:, 0],
+        'next_obs': states[:, 1],
+        'goal': states[:, -1],
+        'reward': -np.ones(b, np.float32),
+        'mask': np.ones(b, np.float32),
+    }
     return batch, goal_batch
 
 
@@ -41,8 +51,9 @@ def test_no_gradient_into_ema_teacher(setup):
     batch, _ = batch_of(config)
     # Perturb the EMA params so that the teacher differs from the student, then differentiate w.r.t. the EMA.
     ema = jax.tree.map(lambda p: p + 0.01, state.params)
-    grads = jax.grad(lambda e: gctm_losses(gctm, config.train, 2, state.params, e, batch, jax.random.PRNGKey(0),
-                                           4)[0])(ema)
+    grads = jax.grad(lambda e: gctm_losses(gctm, config.train, 2, state.params, e, batch, jax.random.PRNGKey(0), 4)[0])(
+        ema
+    )
     assert all(float(jnp.abs(g).max()) == 0.0 for g in jax.tree.leaves(grads))
 
 
@@ -53,8 +64,12 @@ def test_all_loss_terms_present_and_finite(setup):
     for k in ('gctm_loss', 'fm_loss', 'ms_loss', 'ctrl_loss', 'loss'):
         assert np.isfinite(float(terms[k]))
     tc = config.train
-    expected = (terms['gctm_loss'] + tc.lambda_fm * terms['fm_loss'] + tc.lambda_ms * terms['ms_loss']
-                + tc.lambda_ctrl * terms['ctrl_loss'])
+    expected = (
+        terms['gctm_loss']
+        + tc.lambda_fm * terms['fm_loss']
+        + tc.lambda_ms * terms['ms_loss']
+        + tc.lambda_ctrl * terms['ctrl_loss']
+    )
     assert float(total) == pytest.approx(float(expected), rel=1e-6)
 
 
@@ -73,8 +88,12 @@ def test_ot_lowers_transport_cost(setup):
     costs = {}
     for ot in (True, False):
         tc = dataclasses.replace(config.train, ot=ot)
-        vals = [gctm_losses(gctm, tc, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(i), 4)[1][
-            'transport_cost'] for i in range(4)]
+        vals = [
+            gctm_losses(gctm, tc, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(i), 4)[1][
+                'transport_cost'
+            ]
+            for i in range(4)
+        ]
         costs[ot] = float(np.mean(vals))
     assert costs[True] < costs[False]
 
@@ -82,19 +101,30 @@ def test_ot_lowers_transport_cost(setup):
 def test_ema_update_formula(setup):
     config, gctm, state, tx = setup
     batch, goal_batch = batch_of(config)
-    new, metrics = update(state, batch, goal_batch, gctm=gctm, tx=tx, train_config=config.train,
-                          critic_config=config.critic, act_dim=2, n=4)
+    new, metrics = update(
+        state,
+        batch,
+        goal_batch,
+        gctm=gctm,
+        tx=tx,
+        train_config=config.train,
+        critic_config=config.critic,
+        act_dim=2,
+        n=4,
+    )
     a = config.train.ema
-    for p_new, e_old, e_new in zip(jax.tree.leaves(new.params), jax.tree.leaves(state.ema_params),
-                                   jax.tree.leaves(new.ema_params), strict=True):
+    for p_new, e_old, e_new in zip(
+        jax.tree.leaves(new.params), jax.tree.leaves(state.ema_params), jax.tree.leaves(new.ema_params), strict=True
+    ):
         np.testing.assert_allclose(e_new, a * e_old + (1 - a) * p_new, rtol=1e-6, atol=1e-7)
     assert int(new.step) == 1 and np.isfinite(float(metrics['train/grad_norm']))
     assert 'critic/value_loss' in metrics
 
 
 def test_smoke_training_lowers_the_loss(tmp_path, data_dir, tiny_config):
-    config = configs.apply_overrides(tiny_config, {'train.steps': 200, 'train.log_every': 20,
-                                                   'train.lr_base': 0.05, 'train.ckpt_every': 200})
+    config = configs.apply_overrides(
+        tiny_config, {'train.steps': 200, 'train.log_every': 20, 'train.lr_base': 0.05, 'train.ckpt_every': 200}
+    )
     loop.train(config, 'pointmaze-medium-navigate-v0', str(tmp_path), data_dir, show_progress=False)
     rows = read_csv(str(tmp_path / 'metrics.csv'))
     loss = [float(r['train/loss']) for r in rows]

@@ -10,9 +10,12 @@ NAMES = ('train', 'plan', 'sampler')
 
 
 def add_parser(sub):
-    p = sub.add_parser('bench', help='run a benchmark from bench/ (train, plan, sampler)',
-                       description='Runs bench/NAME_bench.py of this checkout; extra arguments go to the script '
-                       '(see `mcplanner bench NAME --help`).')
+    p = sub.add_parser(
+        'bench',
+        help='run a benchmark from bench/ (train, plan, sampler)',
+        description='Runs bench/NAME_bench.py of this checkout; extra arguments go to the script '
+        '(see `mcplanner bench NAME --help`).',
+    )
     p.add_argument('name', choices=NAMES)
     p.add_argument('args', nargs='...', help='arguments for the benchmark script')
     p.set_defaults(func=run)
@@ -27,4 +30,6 @@ def run(args):
             sys.argv = [script, *args.args]
             runpy.run_path(script, run_name='__main__')
             return 0
-    raise UserError(f'bench/{args.name}_bench.py not found; run from the repository root (benchmarks are not installed)')
+    raise UserError(
+        f'bench/{args.name}_bench.py not found; run from the repository root (benchmarks are not installed)'
+    )

@@ -8,8 +8,14 @@ from mcplanner import configs
 
 def add_config_args(p, default='cpu'):
     p.add_argument('--config', default=default, choices=configs.NAMED, help=f'named config (default: {default})')
-    p.add_argument('--set', dest='overrides', action='append', default=[], metavar='SECTION.KEY=VALUE',
-                   help='override a config value, e.g. --set train.steps=2000 (repeatable)')
+    p.add_argument(
+        '--set',
+        dest='overrides',
+        action='append',
+        default=[],
+        metavar='SECTION.KEY=VALUE',
+        help='override a config value, e.g. --set train.steps=2000 (repeatable)',
+    )
 
 
 def config_from_args(args):

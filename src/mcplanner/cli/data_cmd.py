@@ -10,14 +10,22 @@ from mcplanner.data.registry import DATASETS, NEEDS_EXPERT, dataset_dir
 
 
 def add_parser(sub):
-    p = sub.add_parser('data', help='generate and inspect OGBench datasets', description='Generate OGBench datasets '
-                       'with the ogbench package\'s envs and oracles (OGBench protocol), or inspect them.')
+    p = sub.add_parser(
+        'data',
+        help='generate and inspect OGBench datasets',
+        description='Generate OGBench datasets '
+        "with the ogbench package's envs and oracles (OGBench protocol), or inspect them.",
+    )
     dsub = p.add_subparsers(dest='data_cmd', required=True)
 
     make = dsub.add_parser('make', help='generate NAME.npz and NAME-val.npz in the OGBench dataset dir')
     make.add_argument('name', help='dataset name, e.g. pointmaze-medium-navigate-v0 (see `mcplanner data list`)')
-    make.add_argument('--episodes', type=int, default=None, help='train episodes (default: the published count); '
-                      'validation gets 10%% more')
+    make.add_argument(
+        '--episodes',
+        type=int,
+        default=None,
+        help='train episodes (default: the published count); validation gets 10%% more',
+    )
     make.add_argument('--seed', type=int, default=0)
     make.add_argument('--dataset-dir', default=None, help='default: $OGBENCH_DATA_DIR or ~/.ogbench/data')
     make.add_argument('--force', action='store_true', help='overwrite existing files (official downloads too)')
@@ -39,8 +47,10 @@ def run_make(args):
     if out['status'] == 'exists':
         print(f'{args.name}: files exist, kept as they are (use --force to regenerate): {out["paths"][0]}')
     else:
-        print(f'{args.name}: {out["episodes"]} train episodes ({out["transitions"]} transitions) + '
-              f'{out["val_episodes"]} val episodes in {out["minutes"]:.2f} min -> {out["paths"][0]}')
+        print(
+            f'{args.name}: {out["episodes"]} train episodes ({out["transitions"]} transitions) + '
+            f'{out["val_episodes"]} val episodes in {out["minutes"]:.2f} min -> {out["paths"][0]}'
+        )
     return 0
 
 
@@ -53,9 +63,11 @@ def run_info(args):
     for split in ['train', 'val']:
         s = summary[split]
         lengths = s['episode_length']
-        print(f'  {split:5s} {s["transitions"]:>9d} transitions  {s["episodes"]:>6d} episodes  '
-              f'length {lengths["min"]}-{lengths["max"]}  obs {s["observation_dim"]}d  act {s["action_dim"]}d  '
-              f'{s["file_mb"]} MB')
+        print(
+            f'  {split:5s} {s["transitions"]:>9d} transitions  {s["episodes"]:>6d} episodes  '
+            f'length {lengths["min"]}-{lengths["max"]}  obs {s["observation_dim"]}d  act {s["action_dim"]}d  '
+            f'{s["file_mb"]} MB'
+        )
     t = summary['train']
     for d, (lo, hi) in enumerate(zip(t['observation_min'], t['observation_max'], strict=True)):
         print(f'  obs[{d}] in [{lo}, {hi}]')

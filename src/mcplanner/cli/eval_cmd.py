@@ -10,17 +10,26 @@ from mcplanner.evaluation.report import evaluate_runs
 
 
 def add_parser(sub):
-    p = sub.add_parser('eval', help='evaluate trained runs under the OGBench protocol',
-                       description='Tasks 1-5, 50 episodes each by default, success as the env reports it. Several '
-                       '--checkpoint dirs (training seeds) give mean +- std. Writes results.json, table.md, plots/.')
+    p = sub.add_parser(
+        'eval',
+        help='evaluate trained runs under the OGBench protocol',
+        description='Tasks 1-5, 50 episodes each by default, success as the env reports it. Several '
+        '--checkpoint dirs (training seeds) give mean +- std. Writes results.json, table.md, plots/.',
+    )
     p.add_argument('dataset')
     p.add_argument('--checkpoint', nargs='+', required=True, metavar='DIR', help='run folder(s) from `mcplanner train`')
-    p.add_argument('--episodes', type=int, default=None, help='episodes per task (default: the config\'s, 50)')
+    p.add_argument('--episodes', type=int, default=None, help="episodes per task (default: the config's, 50)")
     p.add_argument('--tasks', type=int, nargs='+', default=None, help='task ids (default: 1 2 3 4 5)')
     p.add_argument('--eval-seed', type=int, default=0)
     p.add_argument('--out', default=None, help='output folder (default: FIRST_CHECKPOINT/eval)')
-    p.add_argument('--set', dest='overrides', action='append', default=[], metavar='planner.KEY=VALUE',
-                   help='override planner settings, e.g. --set planner.num_candidates=32')
+    p.add_argument(
+        '--set',
+        dest='overrides',
+        action='append',
+        default=[],
+        metavar='planner.KEY=VALUE',
+        help='override planner settings, e.g. --set planner.num_candidates=32',
+    )
     p.add_argument('--no-progress', action='store_true')
     p.set_defaults(func=run)
 
@@ -45,8 +54,16 @@ def run(args):
         raise UserError(f'--tasks {bad}: OGBench tasks are 1 to 5')
     episodes = args.episodes or ec.episodes_per_task
     out = args.out or os.path.join(args.checkpoint[0], 'eval')
-    s = evaluate_runs(args.checkpoint, out, tasks, episodes, args.eval_seed, dataclasses.replace(planner),
-                      command_line(), show_progress=not args.no_progress)
+    s = evaluate_runs(
+        args.checkpoint,
+        out,
+        tasks,
+        episodes,
+        args.eval_seed,
+        dataclasses.replace(planner),
+        command_line(),
+        show_progress=not args.no_progress,
+    )
     with open(os.path.join(out, 'table.md')) as f:
         print(f.read())
     for k, v in s['per_task_success'].items():

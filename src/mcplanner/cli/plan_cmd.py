@@ -16,14 +16,18 @@ from mcplanner.planners.mcplanner import planner_model
 
 
 def add_parser(sub):
-    p = sub.add_parser('plan', help='plan one start-goal query and save a picture',
-                       description='Plan one query with a trained run (pointmaze datasets): prints the decision '
-                       'latency (median of repeated calls after compilation) and saves a PNG.')
+    p = sub.add_parser(
+        'plan',
+        help='plan one start-goal query and save a picture',
+        description='Plan one query with a trained run (pointmaze datasets): prints the decision '
+        'latency (median of repeated calls after compilation) and saves a PNG.',
+    )
     p.add_argument('dataset')
     p.add_argument('--checkpoint', required=True, metavar='DIR')
     p.add_argument('--start', default=None, help='X,Y in maze coordinates')
     p.add_argument('--goal', default=None, help='X,Y in maze coordinates')
     p.add_argument('--task', type=int, default=None, help='use the start and goal of OGBench task K (1-5)')
+    p.add_argument('--stride', type=int, default=None, help='force the coarse stride (default: from the critic)')
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--out', default=None, help='PNG path (default: DIR/plan.png)')
     p.set_defaults(func=run)
@@ -43,8 +47,10 @@ def check_free(geometry, xy, name):
     if geometry.in_wall(xy[None])[0]:
         i, j = (int(v[0]) for v in geometry.xy_to_ij(xy[None]))
         free = geometry.ij_to_xy(geometry.free_cells[0])
-        raise UserError(f'--{name} {xy[0]:g},{xy[1]:g} lies in a wall or outside the maze (cell {i},{j}); '
-                        f'pick a free cell, e.g. {free[0]:g},{free[1]:g}')
+        raise UserError(
+            f'--{name} {xy[0]:g},{xy[1]:g} lies in a wall or outside the maze (cell {i},{j}); '
+            f'pick a free cell, e.g. {free[0]:g},{free[1]:g}'
+        )
 
 
 def run(args):
@@ -73,11 +79,23 @@ def run(args):
     norm = trained.normalizer
     pc = trained.config.planner
     strides = tuple(trained.config.model.strides)
+    if args.stride is not None and args.stride not in strides:
+        raise UserError(f'--stride {args.stride}: this run was trained on strides {list(strides)}')
     s, g = norm.norm_obs(start[None]), norm.norm_obs(goal[None])
 
     def call(key):
-        return hierarchical_plan(pm, trained.params, trained.critic_params, s, g, key, pc=pc,
-                                 sigma=trained.config.model.prior_sigma, strides=strides)
+        return hierarchical_plan(
+            pm,
+            trained.params,
+            trained.critic_params,
+            s,
+            g,
+            key,
+            pc=pc,
+            sigma=trained.config.model.prior_sigma,
+            strides=strides,
+            force_stride=args.stride,
+        )
 
     key = jax.random.PRNGKey(args.seed)
     jax.block_until_ready(call(key))  # compile
@@ -89,12 +107,20 @@ def run(args):
     dense, coarse, stride, subgoal = call(key)
     latency = 1000 * float(np.median(times))
     path = args.out or os.path.join(args.checkpoint, 'plan.png')
-    plot_plan(path, geometry, start, goal, coarse=norm.denorm_obs(np.asarray(coarse.states[0])),
-              dense=norm.denorm_obs(np.asarray(dense.states[0])),
-              title=f'{args.dataset}: coarse stride {int(stride[0])}, {latency:.1f} ms per decision')
+    plot_plan(
+        path,
+        geometry,
+        start,
+        goal,
+        coarse=norm.denorm_obs(np.asarray(coarse.states[0])),
+        dense=norm.denorm_obs(np.asarray(dense.states[0])),
+        title=f'{args.dataset}: coarse stride {int(stride[0])}, {latency:.1f} ms per decision',
+    )
     walls = int(geometry.in_wall(norm.denorm_obs(np.asarray(coarse.states[0]))).sum())
-    print(f'decision latency: {latency:.2f} ms (median of 10, N={pc.num_candidates}, K={len(pc.coarse_times)}, '
-          f'r={pc.refine_steps}; coarse + dense level)')
+    print(
+        f'decision latency: {latency:.2f} ms (median of 10, N={pc.num_candidates}, K={len(pc.coarse_times)}, '
+        f'r={pc.refine_steps}; coarse + dense level)'
+    )
     print(f'coarse stride {int(stride[0])}; coarse keyframes in walls: {walls}/{coarse.states.shape[1]}')
     print(f'picture: {path}')
     del out

@@ -7,15 +7,33 @@ import os
 from mcplanner.evaluation.tables import results_table
 from mcplanner.storage import write_json, write_text
 
-KEYS = ('dataset', 'overall_success_mean', 'overall_success_std', 'per_task_success', 'per_task_success_std', 'seeds',
-        'episodes_per_task', 'config', 'planner', 'command', 'train_minutes', 'eval_minutes', 'paper_mcplanner',
-        'best_published', 'hardware', 'eval_seed')
+KEYS = (
+    'dataset',
+    'overall_success_mean',
+    'overall_success_std',
+    'per_task_success',
+    'per_task_success_std',
+    'seeds',
+    'episodes_per_task',
+    'config',
+    'planner',
+    'command',
+    'train_minutes',
+    'eval_minutes',
+    'paper_mcplanner',
+    'best_published',
+    'hardware',
+    'eval_seed',
+)
 
 
 def add_parser(sub):
-    p = sub.add_parser('report', help='collect eval results into a table (and docs/results JSON)',
-                       description='Find results.json files under --runs, print the Table-1-style summary, and with '
-                       '--results-dir write eval_<dataset>.json (one per dataset: the newest) plus table.md there.')
+    p = sub.add_parser(
+        'report',
+        help='collect eval results into a table (and docs/results JSON)',
+        description='Find results.json files under --runs, print the Table-1-style summary, and with '
+        '--results-dir write eval_<dataset>.json (one per dataset: the newest) plus table.md there.',
+    )
     p.add_argument('--runs', default='runs', help='folder to search for */results.json')
     p.add_argument('--results-dir', default=None, help='e.g. docs/results')
     p.set_defaults(func=run)

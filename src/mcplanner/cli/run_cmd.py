@@ -9,9 +9,12 @@ from mcplanner.training.loop import train
 
 
 def add_parser(sub):
-    p = sub.add_parser('run', help='main job: generate data, train, evaluate, report (default: PointMaze medium)',
-                       description='Generate the dataset (kept if present), train with --config (resuming a killed '
-                       'run), evaluate under the OGBench protocol, and print the results table.')
+    p = sub.add_parser(
+        'run',
+        help='main job: generate data, train, evaluate, report (default: PointMaze medium)',
+        description='Generate the dataset (kept if present), train with --config (resuming a killed '
+        'run), evaluate under the OGBench protocol, and print the results table.',
+    )
     p.add_argument('--dataset', default='pointmaze-medium-navigate-v0')
     p.add_argument('--episodes', type=int, default=None, help='dataset episodes (default: the published count)')
     add_config_args(p)
@@ -26,8 +29,9 @@ def run(args):
     config = config_from_args(args)
     progress = not args.no_progress
     print(f'[1/3] data: {args.dataset}')
-    made = make_dataset(args.dataset, args.dataset_dir, args.episodes, seed=0, command=command_line(),
-                        show_progress=progress)
+    made = make_dataset(
+        args.dataset, args.dataset_dir, args.episodes, seed=0, command=command_line(), show_progress=progress
+    )
     print(f'      {made["status"]}: {made["paths"][0]}')
     workdir = args.workdir or default_workdir(args.dataset, config.name, config.train.seed)
     print(f'[2/3] train: {config.name} config, {config.train.steps} steps -> {workdir}')
@@ -36,8 +40,9 @@ def run(args):
     episodes = args.eval_episodes or config.eval.episodes_per_task
     print(f'[3/3] eval: tasks {list(config.eval.tasks)}, {episodes} episodes each')
     out = os.path.join(workdir, 'eval')
-    summary = evaluate_runs([workdir], out, config.eval.tasks, episodes, config.eval.seed, None, command_line(),
-                            show_progress=progress)
+    summary = evaluate_runs(
+        [workdir], out, config.eval.tasks, episodes, config.eval.seed, None, command_line(), show_progress=progress
+    )
     with open(os.path.join(out, 'table.md')) as f:
         print(f.read())
     for k, v in summary['per_task_success'].items():

@@ -8,12 +8,15 @@ from mcplanner.training.loop import train
 
 
 def add_parser(sub):
-    p = sub.add_parser('train', help='train MCPlanner (GCTM + critic) on a dataset',
-                       description='Train the GCTM (Alg. 1: L_GCTM + L_FM + L_MS + L_ctrl, OT pairing) and the critic. '
-                       'Writes checkpoints, metrics.csv and the resolved config under --workdir.')
+    p = sub.add_parser(
+        'train',
+        help='train MCPlanner (GCTM + critic) on a dataset',
+        description='Train the GCTM (Alg. 1: L_GCTM + L_FM + L_MS + L_ctrl, OT pairing) and the critic. '
+        'Writes checkpoints, metrics.csv and the resolved config under --workdir.',
+    )
     p.add_argument('dataset', help='dataset name, e.g. pointmaze-medium-navigate-v0')
     add_config_args(p)
-    p.add_argument('--seed', type=int, default=None, help='training seed (default: the config\'s train.seed)')
+    p.add_argument('--seed', type=int, default=None, help="training seed (default: the config's train.seed)")
     p.add_argument('--workdir', default=None, help='default: runs/DATASET/CONFIG-seedSEED')
     p.add_argument('--dataset-dir', default=None)
     p.add_argument('--resume', action='store_true', help='continue from the last checkpoint in --workdir')
@@ -27,8 +30,15 @@ def run(args):
     if args.seed is not None:
         config = dataclasses.replace(config, train=dataclasses.replace(config.train, seed=args.seed))
     workdir = args.workdir or default_workdir(args.dataset, config.name, config.train.seed)
-    summary = train(config, args.dataset, workdir, args.dataset_dir, resume=args.resume,
-                    show_progress=not args.no_progress, tensorboard=args.tensorboard)
+    summary = train(
+        config,
+        args.dataset,
+        workdir,
+        args.dataset_dir,
+        resume=args.resume,
+        show_progress=not args.no_progress,
+        tensorboard=args.tensorboard,
+    )
     summary['command'] = command_line()
     print(json.dumps(summary, indent=2))
     return 0

@@ -69,9 +69,7 @@ class PlannerConfig:
     beta: float = 0.1  # weight of the critic's value in the score
     coarse_times: tuple = (0.8, 0.6, 0.4, 0.2, 0.0)  # K = 5 coarse queries t_k (Eq. 16)
     fine_per_interval: int = 2  # fine times per coarse interval (Eq. 17)
-    replan_every: int = 4  # environment steps between replanning calls
-    subgoal_index: int = 2  # which coarse keyframe becomes the next dense plan's goal
-    min_coarse_stride: int = 4  # plans whose estimated distance is shorter than one dense window skip the coarse level
+    replan_every: int = 8  # environment steps between replanning calls (a dense plan spans H - 1 = 31)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -141,9 +139,13 @@ def load(name, overrides=None):
 
 
 def from_dict(d):
-    """Rebuilds a Config saved with `to_dict` (checkpoints, run folders)."""
+    """Rebuilds a Config saved with `to_dict` (checkpoints, run folders). Keys that this version no longer has
+    (saved by an older one) are dropped; every current key not in `d` keeps its default."""
+    known = {
+        f'{f.name}.{g.name}' for f in dataclasses.fields(Config) if f.name != 'name' for g in dataclasses.fields(f.type)
+    }
     flat = {f'{s}.{k}': v for s, sec in d.items() if isinstance(sec, dict) for k, v in sec.items()}
-    return apply_overrides(Config(name=d.get('name', 'paper')), flat)
+    return apply_overrides(Config(name=d.get('name', 'paper')), {k: v for k, v in flat.items() if k in known})
 
 
 def parse_overrides(items):

@@ -52,7 +52,14 @@ def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, s
             rng, key = jax.random.split(rng)
             t0 = time.perf_counter()
             dense, coarse, stride, subgoal = hierarchical_plan(
-                pm, trained.params, trained.critic_params, norm.norm_obs(obs), goal_n, key, pc=pc, sigma=sigma,
+                pm,
+                trained.params,
+                trained.critic_params,
+                norm.norm_obs(obs),
+                goal_n,
+                key,
+                pc=pc,
+                sigma=sigma,
                 strides=tuple(strides),
             )
             actions = np.asarray(norm.denorm_act(np.asarray(dense.actions)))

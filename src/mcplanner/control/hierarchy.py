@@ -29,18 +29,33 @@ def estimated_distance(pm, critic_params, obs, goal, fallback_stride):
     return steps_to_goal(pm.critic_net.apply(critic_params, obs, goal), pm.discount)
 
 
-@functools.partial(jax.jit, static_argnames=('pm', 'pc', 'sigma', 'strides'))
-def hierarchical_plan(pm, params, critic_params, obs, goal, rng, *, pc, sigma, strides):
-    """obs, goal [B, obs] normalized -> (dense Plan at stride 1, coarse Plan, coarse stride [B], subgoal [B, obs])."""
+@functools.partial(jax.jit, static_argnames=('pm', 'pc', 'sigma', 'strides', 'force_stride'))
+def hierarchical_plan(pm, params, critic_params, obs, goal, rng, *, pc, sigma, strides, force_stride=None):
+    """obs, goal [B, obs] normalized -> (dense Plan at stride 1, coarse Plan, coarse stride [B], subgoal [B, obs]).
+    `force_stride` fixes the coarse stride instead of choosing it from the critic's distance."""
     k_coarse, k_dense = jax.random.split(rng)
     dense_span = pm.horizon - 1
     distance = estimated_distance(pm, critic_params, obs, goal, max(strides))
     stride = choose_stride(distance, strides, pm.horizon)
+    if force_stride is not None:
+        stride = jnp.full_like(stride, force_stride)
+        distance = jnp.full_like(distance, (pm.horizon - 1) * force_stride)
     coarse = plan(pm, params, critic_params, obs, goal, stride, k_coarse, pc=pc, sigma=sigma)
     # The keyframe about one dense window ahead: index ceil((H - 1) / k), at most the last one.
     j = jnp.minimum(jnp.ceil(dense_span / stride).astype(jnp.int32), pm.horizon - 1)
     subgoal = coarse.states[jnp.arange(obs.shape[0]), j]
     near = (stride <= 1) | (distance <= dense_span)
     subgoal = jnp.where(near[:, None], goal, subgoal)
-    dense = plan(pm, params, critic_params, obs, subgoal, jnp.ones_like(stride), k_dense, pc=pc, sigma=sigma)
+    dense = plan(
+        pm,
+        params,
+        critic_params,
+        obs,
+        subgoal,
+        jnp.ones_like(stride),
+        k_dense,
+        pc=pc,
+        sigma=sigma,
+        with_hierarchy=False,
+    )
     return dense, coarse, stride, subgoal

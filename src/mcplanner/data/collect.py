@@ -65,8 +65,9 @@ def _pointmaze_episodes(spec, env, geometry, rng, total_episodes):
             done = terminated or truncated
             if info['success'] and spec.kind == 'navigate':
                 u.set_goal(vertex_cells[rng.integers(len(vertex_cells))])
-            rows.append(dict(observations=ob, actions=action, terminals=done, qpos=info['prev_qpos'],
-                             qvel=info['prev_qvel']))
+            rows.append(
+                dict(observations=ob, actions=action, terminals=done, qpos=info['prev_qpos'], qvel=info['prev_qvel'])
+            )
             ob = next_ob
         yield rows
 
@@ -129,8 +130,9 @@ def _manip_episodes(spec, env, rng, total_episodes):
                     agent_ob, agent_info = env.unwrapped.set_new_target(p_stack=p_stack)
                     agent = oracles[agent_info['privileged/target_task']]
                     agent.reset(agent_ob, agent_info)
-                row = dict(observations=ob, actions=action, terminals=done, qpos=info['prev_qpos'],
-                           qvel=info['prev_qvel'])
+                row = dict(
+                    observations=ob, actions=action, terminals=done, qpos=info['prev_qpos'], qvel=info['prev_qvel']
+                )
                 if has_buttons:
                     row['button_states'] = info['prev_button_states']
                 rows.append(row)

@@ -84,7 +84,9 @@ def _manip_specs():
 DATASETS = {spec.name: spec for spec in _maze_specs() + _manip_specs()}
 
 # Datasets OGBench publishes that need a trained SAC expert first (issue: AntMaze datasets).
-NEEDS_EXPERT = tuple(f'antmaze-{m}-{k}-v0' for m in ['medium', 'large', 'giant', 'teleport'] for k in ['navigate', 'stitch'])
+NEEDS_EXPERT = tuple(
+    f'antmaze-{m}-{k}-v0' for m in ['medium', 'large', 'giant', 'teleport'] for k in ['navigate', 'stitch']
+)
 
 
 def get_spec(name):

@@ -35,18 +35,23 @@ def evaluate(trained, tasks, episodes_per_task, seed, planner_config=None, show_
     t0 = time.time()
     pm = planner_model(trained)
     strides = tuple(trained.config.model.strides)
-    log = run_episodes(envs, resets, trained, pm, pc, strides, jax.random.PRNGKey(seed), spec.eval_max_steps,
-                       show_progress)
+    log = run_episodes(
+        envs, resets, trained, pm, pc, strides, jax.random.PRNGKey(seed), spec.eval_max_steps, show_progress
+    )
     for env in envs:
         env.close()
     task_of = np.asarray(task_of)
     per_task = {f'task{t}': 100.0 * float(log.success[task_of == t].mean()) for t in tasks}
-    return {
-        'per_task_success': per_task,
-        'overall_success': float(np.mean(list(per_task.values()))),
-        'episodes': len(envs),
-        'eval_minutes': (time.time() - t0) / 60,
-        'planner_calls': log.planner_calls,
-        'plan_seconds': log.plan_seconds,
-        'mean_length': float(log.length.mean()),
-    }, log, task_of
+    return (
+        {
+            'per_task_success': per_task,
+            'overall_success': float(np.mean(list(per_task.values()))),
+            'episodes': len(envs),
+            'eval_minutes': (time.time() - t0) / 60,
+            'planner_calls': log.planner_calls,
+            'plan_seconds': log.plan_seconds,
+            'mean_length': float(log.length.mean()),
+        },
+        log,
+        task_of,
+    )

@@ -24,8 +24,9 @@ def train_minutes(workdir):
     return round(total, 2)
 
 
-def evaluate_runs(workdirs, out_dir, tasks, episodes_per_task, eval_seed=0, planner_config=None, command=None,
-                  show_progress=True):
+def evaluate_runs(
+    workdirs, out_dir, tasks, episodes_per_task, eval_seed=0, planner_config=None, command=None, show_progress=True
+):
     runs = []
     plots_made = []
     for w_idx, workdir in enumerate(workdirs):
@@ -44,10 +45,17 @@ def evaluate_runs(workdirs, out_dir, tasks, episodes_per_task, eval_seed=0, plan
                 i = int(np.flatnonzero(task_of == task)[0])
                 path = os.path.join(out_dir, 'plots', f'task{task}.png')
                 fp = log.first_plan
-                plot_plan(path, geometry, log.paths[i][0], _goal_of(trained.dataset, task),
-                          coarse=fp['coarse'][i], dense=fp['dense'][i], executed=log.paths[i],
-                          title=f'{trained.dataset} task {task}: {"success" if log.success[i] else "failure"} '
-                                f'(coarse stride {int(fp["stride"][i])})')
+                plot_plan(
+                    path,
+                    geometry,
+                    log.paths[i][0],
+                    _goal_of(trained.dataset, task),
+                    coarse=fp['coarse'][i],
+                    dense=fp['dense'][i],
+                    executed=log.paths[i],
+                    title=f'{trained.dataset} task {task}: {"success" if log.success[i] else "failure"} '
+                    f'(coarse stride {int(fp["stride"][i])})',
+                )
                 plots_made.append(path)
     per_task = {k: [r['per_task_success'][k] for r in runs] for k in runs[0]['per_task_success']}
     overall = [r['overall_success'] for r in runs]
@@ -74,8 +82,11 @@ def evaluate_runs(workdirs, out_dir, tasks, episodes_per_task, eval_seed=0, plan
     os.makedirs(out_dir, exist_ok=True)
     write_json(os.path.join(out_dir, 'results.json'), summary)
     write_text(os.path.join(out_dir, 'table.md'), results_table([summary]))
-    plot_success_bars(os.path.join(out_dir, 'plots', 'success.png'), per_task,
-                      f'{dataset}: {summary["overall_success_mean"]:.0f}% over {len(runs)} seed(s)')
+    plot_success_bars(
+        os.path.join(out_dir, 'plots', 'success.png'),
+        per_task,
+        f'{dataset}: {summary["overall_success_mean"]:.0f}% over {len(runs)} seed(s)',
+    )
     summary['plots'] = plots_made
     return summary
 

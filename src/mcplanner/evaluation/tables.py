@@ -12,9 +12,9 @@ def results_table(rows):
     for r in rows:
         env, _, rest = r['dataset'].partition('-')
         paper, best, who = PUBLISHED.get(r['dataset'], (None, None, ''))
-        ours = f"{r['overall_success_mean']:.0f} ±{r['overall_success_std']:.0f}"
+        ours = f'{r["overall_success_mean"]:.0f} ±{r["overall_success_std"]:.0f}'
         lines.append(
-            f"| {env} | {rest} | {ours} | {len(r['seeds'])} x {r['episodes_per_task'] * len(r['per_task_success'])} "
-            f"| {paper if paper is not None else '-'} | {best if best is not None else '-'} ({who}) |"
+            f'| {env} | {rest} | {ours} | {len(r["seeds"])} x {r["episodes_per_task"] * len(r["per_task_success"])} '
+            f'| {paper if paper is not None else "-"} | {best if best is not None else "-"} ({who}) |'
         )
     return '\n'.join(lines) + '\n'

@@ -4,7 +4,10 @@ For B queries (start, goal, stride) and N latent codes each:
   1. x1 = prior(start, goal) + eps_n.
   2. Coarse: x_{t_k} = G(x1, 1, t_k; c) for every coarse time in one batched call (Eq. 16).
   3. Fine: x_{k,j} = G(x_{t_k}, t_k, t'_j; c) for fine times inside every interval, one batched call (Eq. 17).
-     The chain's last interval ends at t = 0: that endpoint is the candidate's plan tau_n.
+     The chain's last interval ends at t = 0: that endpoint is the candidate's plan tau_n. It depends on x1 only
+     through G(G(x1, 1, t_{K-1}), t_{K-1}, 0), so candidates are scored with those two calls, and the whole
+     hierarchy (all coarse and fine queries) is computed once, for the chosen candidate: the same plans, at a
+     fraction of the cost.
   4. Score s_n = ||s_T - s_goal||^2 - beta * v_n, with v_n the critic's feasibility of the plan's consecutive
      keyframes (mean of V(tau_j, tau_{j+1}), about -stride where a step is feasible, far lower through a wall).
   5. The top m are refined by r gradient steps on eps through G (jax.grad of the terminal error), rescored
@@ -97,21 +100,22 @@ def _score(pm, critic_params, plans, goal, beta):
     return err - beta * value, err, value
 
 
-@functools.partial(jax.jit, static_argnames=('pm', 'pc', 'sigma'))
-def plan(pm, params, critic_params, start, goal, stride, rng, *, pc, sigma):
-    """Batched planning: start, goal [B, obs] (normalized), stride [B] int -> Plan. `pc`: PlannerConfig."""
+@functools.partial(jax.jit, static_argnames=('pm', 'pc', 'sigma', 'with_hierarchy'))
+def plan(pm, params, critic_params, start, goal, stride, rng, *, pc, sigma, with_hierarchy=True):
+    """Batched planning: start, goal [B, obs] (normalized), stride [B] int -> Plan. `pc`: PlannerConfig.
+    Without `with_hierarchy`, coarse_states are left as zeros (the dense level of control needs no pictures)."""
     b, n = start.shape[0], pc.num_candidates
     d = pm.obs_dim + pm.act_dim
     coarse = jnp.asarray(pc.coarse_times, jnp.float32)
     base = linear_prior(start, goal, pm.horizon, pm.act_dim)  # [B, H, D]
     cond = condition(start, goal, stride)
     eps = sigma * jax.random.normal(rng, (b, n, pm.horizon, d))
-    flat = lambda a: a.reshape(b * n, *a.shape[2:])  # noqa: E731
     base_n = jnp.repeat(base, n, axis=0)
     cond_n = jnp.repeat(cond, n, axis=0)
     goal_n = jnp.repeat(goal, n, axis=0)
-    plans, coarse_x = synthesize(pm, params, base_n + flat(eps), cond_n, coarse, pc.fine_per_interval)
+    plans = final_plan(pm, params, base_n + eps.reshape(b * n, pm.horizon, d), cond_n, coarse)
     score, err, value = (a.reshape(b, n) for a in _score(pm, critic_params, plans, goal_n, pc.beta))
+    plans = plans.reshape(b, n, pm.horizon, d)
 
     m = min(pc.top_m, n)
     if pc.refine_steps > 0 and m > 0:
@@ -126,8 +130,7 @@ def plan(pm, params, critic_params, start, goal, stride, rng, *, pc, sigma):
 
         for _ in range(pc.refine_steps):
             eps_top = eps_top - pc.refine_lr * jax.grad(terminal_error)(eps_top)
-        ref_plans, ref_coarse = synthesize(pm, params, base_m + eps_top.reshape(b * m, pm.horizon, d), cond_m,
-                                           coarse, pc.fine_per_interval)
+        ref_plans = final_plan(pm, params, base_m + eps_top.reshape(b * m, pm.horizon, d), cond_m, coarse)
         r_score, r_err, r_value = (a.reshape(b, m) for a in _score(pm, critic_params, ref_plans, goal_m, pc.beta))
         # A refined candidate replaces its original only where it scores better: a too-large step never hurts.
         better = r_score < jnp.take_along_axis(score, top, axis=1)  # [B, m]
@@ -138,21 +141,24 @@ def plan(pm, params, critic_params, start, goal, stride, rng, *, pc, sigma):
             mask = better.reshape(better.shape + (1,) * (old.ndim - 2))
             return full.at[rows, top].set(jnp.where(mask, part, old))
 
-        plans = put(plans.reshape(b, n, pm.horizon, d), ref_plans.reshape(b, m, pm.horizon, d)).reshape(b * n, -1, d)
-        coarse_x = put(coarse_x.reshape(b, n, *coarse_x.shape[1:]), ref_coarse.reshape(b, m, *ref_coarse.shape[1:]))
-        coarse_x = coarse_x.reshape(b * n, *coarse_x.shape[2:])
+        plans = put(plans, ref_plans.reshape(b, m, pm.horizon, d))
+        eps = put(eps, eps_top)
         score, err, value = put(score, r_score), put(err, r_err), put(value, r_value)
 
     best = jnp.argmin(score, axis=1)  # [B]
-    pick = lambda a: a.reshape(b, n, *a.shape[1:])[jnp.arange(b), best]  # noqa: E731
-    chosen = pick(plans)
+    rows = jnp.arange(b)
+    chosen = plans[rows, best]
+    if with_hierarchy:
+        _, coarse_x = synthesize(pm, params, base + eps[rows, best], cond, coarse, pc.fine_per_interval)
+    else:
+        coarse_x = jnp.zeros((b, coarse.shape[0], pm.horizon, d))
     return Plan(
         states=chosen[..., : pm.obs_dim],
         actions=chosen[..., pm.obs_dim :],
-        coarse_states=pick(coarse_x)[..., : pm.obs_dim],
-        score=score[jnp.arange(b), best],
-        terminal_error=err[jnp.arange(b), best],
-        value=value[jnp.arange(b), best],
+        coarse_states=coarse_x[..., : pm.obs_dim],
+        score=score[rows, best],
+        terminal_error=err[rows, best],
+        value=value[rows, best],
         candidate_scores=score,
     )
 

@@ -24,7 +24,11 @@ def preconditioning_stats(sampler, prior_sigma, rng, batches=16, batch_size=256)
         x0s.append(x0)
         x1s.append(base + prior_sigma * rng.standard_normal(x0.shape))
     x0, x1 = np.concatenate(x0s).ravel(), np.concatenate(x1s).ravel()
-    return {'var0': float(x0.var()), 'var1': float(x1.var()), 'cov01': float(np.mean((x0 - x0.mean()) * (x1 - x1.mean())))}
+    return {
+        'var0': float(x0.var()),
+        'var1': float(x1.var()),
+        'cov01': float(np.mean((x0 - x0.mean()) * (x1 - x1.mean()))),
+    }
 
 
 def init_state(config, gctm, obs_dim, act_dim):
@@ -61,8 +65,9 @@ def load_trained(workdir, step=None):
     if mngr.latest_step() is None:
         from mcplanner.errors import UserError
 
-        raise UserError(f'no checkpoint under {workdir}/checkpoints; train one with `mcplanner train DATASET '
-                        f'--workdir {workdir}`')
+        raise UserError(
+            f'no checkpoint under {workdir}/checkpoints; train one with `mcplanner train DATASET --workdir {workdir}`'
+        )
     record, step = checkpoint.restore_record(mngr, step)
     config = configs.from_dict(record['config'])
     gctm = make_gctm(config.model, record['obs_dim'] + record['act_dim'], record['stats'])

@@ -34,19 +34,31 @@ def batch_rng(seed, step, stream):
     return np.random.default_rng([seed, step, stream])
 
 
-def train(config, dataset, workdir, dataset_dir=None, resume=False, show_progress=True, stop_after=None,
-          tensorboard=False):
+def train(
+    config, dataset, workdir, dataset_dir=None, resume=False, show_progress=True, stop_after=None, tensorboard=False
+):
     """Trains MCPlanner (and its critic) on `dataset`; returns a summary dict. `stop_after` ends the run early
     after that many steps in this call (used to test resuming)."""
     tc = config.train
     os.makedirs(workdir, exist_ok=True)
     train_arrays, val_arrays = files.load_pair(dataset, dataset_dir)
-    sampler = WindowSampler(train_arrays['observations'], train_arrays['actions'], train_arrays['terminals'],
-                            config.model.horizon, config.model.strides)
+    sampler = WindowSampler(
+        train_arrays['observations'],
+        train_arrays['actions'],
+        train_arrays['terminals'],
+        config.model.horizon,
+        config.model.strides,
+    )
     normalizer = sampler.normalizer
     try:
-        val_sampler = WindowSampler(val_arrays['observations'], val_arrays['actions'], val_arrays['terminals'],
-                                    config.model.horizon, sampler.strides, normalizer)
+        val_sampler = WindowSampler(
+            val_arrays['observations'],
+            val_arrays['actions'],
+            val_arrays['terminals'],
+            config.model.horizon,
+            sampler.strides,
+            normalizer,
+        )
     except ValueError:
         val_sampler = None  # validation episodes too short for any window: no val losses
     goals = GoalSampler(train_arrays['observations'], train_arrays['terminals'], normalizer, config.critic.discount)
@@ -75,16 +87,25 @@ def train(config, dataset, workdir, dataset_dir=None, resume=False, show_progres
     elif mngr.latest_step() is not None:
         raise UserError(f'{workdir} already has checkpoints; pass --resume to continue or choose another --workdir')
     write_json(os.path.join(workdir, 'config.json'), {**config.to_dict(), 'dataset': dataset})
-    logger = MetricsLogger(os.path.join(workdir, 'metrics.csv'), resume_step=start_step if resume else None,
-                           tensorboard_dir=os.path.join(workdir, 'tb') if tensorboard else None)
+    logger = MetricsLogger(
+        os.path.join(workdir, 'metrics.csv'),
+        resume_step=start_step if resume else None,
+        tensorboard_dir=os.path.join(workdir, 'tb') if tensorboard else None,
+    )
 
     static = dict(gctm=gctm, train_config=tc, act_dim=act_dim)
     last_good = start_step
     end = tc.steps if stop_after is None else min(tc.steps, start_step + stop_after)
     t0, window_t0, window_steps = time.time(), time.time(), 0
     metrics_sum = {}
-    bar = tqdm(total=tc.steps, initial=start_step, desc=f'train {dataset}', disable=not show_progress,
-               unit='step', dynamic_ncols=True)
+    bar = tqdm(
+        total=tc.steps,
+        initial=start_step,
+        desc=f'train {dataset}',
+        disable=not show_progress,
+        unit='step',
+        dynamic_ncols=True,
+    )
     for step in range(start_step, end):
         n = num_steps(step, tc.n0, tc.double_every, tc.n_max)
         wb = sampler.sample(batch_rng(tc.seed, step, 0), tc.batch_size)

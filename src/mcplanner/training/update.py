@@ -72,8 +72,13 @@ def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
         i = jax.random.randint(k_ms, (m,), 1, k_intervals)
         t0 = jnp.ones((m,))
         xs, cs = x1[:m], cond[:m]
-        both = gctm.G(params, jnp.concatenate([xs, xs]), jnp.concatenate([t0, t0]),
-                      jnp.concatenate([coarse[i + 1], coarse[i]]), jnp.concatenate([cs, cs]))
+        both = gctm.G(
+            params,
+            jnp.concatenate([xs, xs]),
+            jnp.concatenate([t0, t0]),
+            jnp.concatenate([coarse[i + 1], coarse[i]]),
+            jnp.concatenate([cs, cs]),
+        )
         direct, inner = both[:m], both[m:]
         chain = gctm.G(params, inner, coarse[i], coarse[i + 1], cs)
         terms['ms_loss'] = ((k_intervals - 1) * pseudo_huber(direct, chain)).mean()
@@ -95,9 +100,7 @@ def update(state, batch, goal_batch, *, gctm, tx, train_config, critic_config, a
     """One training step: (state, batches) -> (state, metrics). `n` (grid size) only changes on the schedule."""
     rng, loss_rng, _ = jax.random.split(state.rng, 3)
     loss_fn = functools.partial(gctm_losses, gctm, train_config, act_dim)
-    grads, terms = jax.grad(
-        lambda p: loss_fn(p, state.ema_params, batch, loss_rng, n), has_aux=True
-    )(state.params)
+    grads, terms = jax.grad(lambda p: loss_fn(p, state.ema_params, batch, loss_rng, n), has_aux=True)(state.params)
     updates, opt_state = tx.update(grads, state.opt_state, state.params)
     params = optax.apply_updates(state.params, updates)
     ema_params = optax.incremental_update(params, state.ema_params, step_size=1.0 - train_config.ema)

@@ -1,0 +1,102 @@
+"""CLI smoke runs on tiny data: help for every subcommand, data -> train -> eval -> report, clear errors."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from mcplanner.cli.main import main
+
+SUBCOMMANDS = ['data', 'train', 'eval', 'plan', 'bench', 'report', 'run']
+
+
+def cli(*args, env_dir=None):
+    env = dict(os.environ)
+    if env_dir:
+        env['OGBENCH_DATA_DIR'] = env_dir
+    return subprocess.run([sys.executable, '-m', 'mcplanner.cli.main', *args], capture_output=True, text=True, env=env)
+
+
+@pytest.mark.parametrize('sub', SUBCOMMANDS)
+def test_help(sub, capsys):
+    with pytest.raises(SystemExit) as e:
+        main([sub, '--help'])
+    assert e.value.code == 0
+    assert 'usage: mcplanner' in capsys.readouterr().out
+
+
+def test_unknown_dataset_exits_nonzero_with_names(tmp_path):
+    r = cli('data', 'make', 'pointmaze-huge-navigate-v0', '--dataset-dir', str(tmp_path))
+    assert r.returncode == 2
+    assert 'unknown dataset' in r.stderr and 'pointmaze-medium-navigate-v0' in r.stderr
+
+
+def test_bad_override_lists_valid_keys(tmp_path, data_dir):
+    r = cli(
+        'train',
+        'pointmaze-medium-navigate-v0',
+        '--config',
+        'tiny',
+        '--set',
+        'train.stepz=3',
+        '--workdir',
+        str(tmp_path),
+        env_dir=data_dir,
+    )
+    assert r.returncode == 2 and 'train.steps' in r.stderr
+
+
+def test_data_info(data_dir, capsys):
+    assert main(['data', 'info', 'pointmaze-medium-navigate-v0', '--dataset-dir', data_dir]) == 0
+    out = capsys.readouterr().out
+    assert '4 episodes' in out and 'length 1001-1001' in out
+
+
+def test_end_to_end_tiny(tmp_path, data_dir, monkeypatch, capsys):
+    monkeypatch.setenv('OGBENCH_DATA_DIR', data_dir)
+    workdir = str(tmp_path / 'run')
+    assert (
+        main(['train', 'pointmaze-medium-navigate-v0', '--config', 'tiny', '--workdir', workdir, '--no-progress']) == 0
+    )
+    saved = json.load(open(os.path.join(workdir, 'config.json')))
+    assert saved['name'] == 'tiny' and saved['dataset'] == 'pointmaze-medium-navigate-v0'
+    assert (
+        main(
+            [
+                'eval',
+                'pointmaze-medium-navigate-v0',
+                '--checkpoint',
+                workdir,
+                '--episodes',
+                '1',
+                '--tasks',
+                '1',
+                '--no-progress',
+            ]
+        )
+        == 0
+    )
+    assert os.path.exists(os.path.join(workdir, 'eval', 'results.json'))
+    assert main(['plan', 'pointmaze-medium-navigate-v0', '--checkpoint', workdir, '--task', '2']) == 0
+    assert 'decision latency' in capsys.readouterr().out
+    assert (
+        main(['plan', 'pointmaze-medium-navigate-v0', '--checkpoint', workdir, '--start', '8,0', '--goal', '0,0']) == 2
+    )  # (8, 0) is a wall cell of the medium maze
+    results = str(tmp_path / 'results')
+    assert main(['report', '--runs', str(tmp_path), '--results-dir', results]) == 0
+    row = json.load(open(os.path.join(results, 'eval_pointmaze-medium-navigate-v0.json')))
+    for key in (
+        'dataset',
+        'overall_success_mean',
+        'overall_success_std',
+        'per_task_success',
+        'seeds',
+        'episodes_per_task',
+        'config',
+        'command',
+        'train_minutes',
+        'eval_minutes',
+    ):
+        assert key in row
