@@ -23,6 +23,7 @@ def synthetic_batches(rng, batch_size, horizon, obs_dim, act_dim, strides=(1,)):
         'goal': rng.standard_normal((batch_size, obs_dim)).astype(np.float32),
         'reward': -np.ones(batch_size, np.float32),
         'mask': np.ones(batch_size, np.float32),
+        'offset': np.full(batch_size, 5, np.int32),
     }
     return batch, goal_batch
 

@@ -95,3 +95,11 @@ def test_goal_sampler_goals_and_rewards():
     same_episode = b.goal[:, 0] == b.obs[:, 0]
     future = same_episode & (b.goal[:, 1] > b.obs[:, 1])
     assert 0.1 < at_goal.mean() < 0.35 and 0.4 < future.mean() < 0.8
+
+
+def test_goal_offsets():
+    obs, act, term = synthetic([30, 30])
+    b = GoalSampler(obs, term, identity_normalizer(), discount=0.9).sample(np.random.default_rng(1), 1000)
+    inside = b.offset >= 0
+    np.testing.assert_array_equal(b.goal[inside, 1] - b.obs[inside, 1], b.offset[inside])
+    assert (b.goal[inside, 0] == b.obs[inside, 0]).all() and 0.2 < (~inside).mean() < 0.4

@@ -35,6 +35,7 @@ def batch_of(config, b=8, obs_dim=2, act_dim=2, seed=0):
         'goal': states[:, -1],
         'reward': -np.ones(b, np.float32),
         'mask': np.ones(b, np.float32),
+        'offset': np.full(b, 5, np.int32),
     }
     return batch, goal_batch
 
@@ -171,3 +172,11 @@ def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path, data_dir, tiny_
         loop.train(tiny_config, 'pointmaze-medium-navigate-v0', str(tmp_path), data_dir, show_progress=False)
     ckpts = sorted(os.listdir(tmp_path / 'checkpoints'))
     assert ckpts == ['10']
+
+
+def test_critic_mc_lower_bound():
+    from mcplanner.training.critic_update import mc_lower_bound
+
+    v = mc_lower_bound(jnp.array([0, 1, 10, -1]), 0.9)
+    np.testing.assert_allclose(v[:3], [0.0, -1.0, -(1 - 0.9**10) / 0.1], rtol=1e-6)
+    assert v[3] == -np.inf

@@ -74,6 +74,7 @@ class GoalBatch:
     goal: np.ndarray
     reward: np.ndarray  # [B] 0 at the goal, -1 otherwise
     mask: np.ndarray  # [B] 0 where the goal is reached (no bootstrap)
+    offset: np.ndarray  # [B] steps from obs to goal along the episode, -1 for random goals
 
 
 class GoalSampler:
@@ -95,10 +96,12 @@ class GoalSampler:
         u = rng.random(batch_size)
         g = np.where(u < self.p_cur, i, np.where(u < self.p_cur + self.p_traj, future, random))
         at_goal = g == i
+        in_episode = u < self.p_cur + self.p_traj
         return GoalBatch(
             obs=self.obs[i],
             next_obs=self.obs[i + 1],
             goal=self.obs[g],
             reward=np.where(at_goal, 0.0, -1.0).astype(np.float32),
             mask=np.where(at_goal, 0.0, 1.0).astype(np.float32),
+            offset=np.where(in_episode, g - i, -1).astype(np.int32),
         )

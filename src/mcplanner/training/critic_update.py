@@ -29,11 +29,23 @@ def expectile_loss(diff, expectile):
     return weight * diff**2
 
 
+def mc_lower_bound(offset, discount):
+    """Value of reaching a goal `offset` steps ahead along the data: -(1 - gamma^k) / (1 - gamma); -inf if k < 0."""
+    k = offset.astype(jnp.float32)
+    return jnp.where(offset >= 0, -(1.0 - discount**k) / (1.0 - discount), -jnp.inf)
+
+
 def step(state, batch, critic_config):
-    """V(s, g) <- expectile of r + gamma * mask * V_target(s', g)."""
-    target = batch['reward'] + critic_config.discount * batch['mask'] * state.net.apply(
+    """V(s, g) <- expectile of max(r + gamma * mask * V_target(s', g), MC bound).
+
+    The episode itself shows that a goal `k` steps ahead is reachable in k steps: a lower bound on the optimal
+    value that the TD target can never fall below. (It does not speed up the descent from V's optimistic start
+    near 0; a faster target network does: see docs/CONFIGS.md.)
+    """
+    td = batch['reward'] + critic_config.discount * batch['mask'] * state.net.apply(
         state.target_params, batch['next_obs'], batch['goal']
     )
+    target = jnp.maximum(td, mc_lower_bound(batch['offset'], critic_config.discount))
 
     def loss_fn(params):
         v = state.net.apply(params, batch['obs'], batch['goal'])

@@ -1,0 +1,112 @@
+"""Decision latency: MCPlanner (N 16, K 5, r 2) vs a Diffuser-style 100-step sampler on the same backbone.
+
+    python bench/plan_bench.py [--configs cpu paper] [--batch 64] [--out docs/results/plan_bench.json]
+
+Latency is shape-bound, so networks are freshly initialized (no checkpoint needed). For each network: one query
+and a batch of queries, for one planner call (one level) and for a full two-level decision (coarse + dense), and
+the 100-step Euler sampler drawing the same N candidates. All timed round-robin in one run.
+"""
+
+import argparse
+import sys
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mcplanner import configs, hardware
+from mcplanner.control.hierarchy import hierarchical_plan
+from mcplanner.gctm.model import condition, make_gctm
+from mcplanner.gctm.prior import linear_prior
+from mcplanner.planners.baselines.flow_matching import euler_sample
+from mcplanner.planners.mcplanner import PlannerModel, plan
+from mcplanner.storage import write_json
+from mcplanner.training.components import init_state
+
+sys.path.insert(0, __file__.rsplit('/', 1)[0])
+from common import time_calls  # noqa: E402
+
+OBS, ACT = 2, 2
+
+
+def bench(name, batch, sampler_steps):
+    config = configs.load(name)
+    pc = config.planner
+    gctm = make_gctm(config.model, OBS + ACT, {'var0': 1.0, 'var1': 0.9, 'cov01': 0.8})
+    state, _ = init_state(config, gctm, OBS, ACT)
+    pm = PlannerModel(gctm, state.critic.net, OBS, ACT, config.model.horizon, config.critic.discount)
+    cp = state.critic.params
+    sigma = config.model.prior_sigma
+    strides = tuple(config.model.strides)
+    key = jax.random.PRNGKey(0)
+    h, n = config.model.horizon, pc.num_candidates
+
+    def queries(b):
+        r = np.random.default_rng(b)
+        return jnp.asarray(r.normal(size=(b, OBS)), jnp.float32), jnp.asarray(r.normal(size=(b, OBS)), jnp.float32)
+
+    fns = {}
+    for b in (1, batch):
+        s, g = queries(b)
+        stride = jnp.full((b,), 4, jnp.int32)
+        fns[f'mcplanner_b{b}'] = lambda s=s, g=g, st=stride: (
+            plan(pm, state.ema_params, cp, s, g, st, key, pc=pc, sigma=sigma).actions
+        )
+        fns[f'decision_b{b}'] = lambda s=s, g=g: (
+            hierarchical_plan(pm, state.ema_params, cp, s, g, key, pc=pc, sigma=sigma, strides=strides)[0].actions
+        )
+        x1 = jnp.repeat(linear_prior(s, g, h, ACT), n, axis=0) + sigma * jax.random.normal(key, (b * n, h, OBS + ACT))
+        cond = jnp.repeat(condition(s, g, stride), n, axis=0)
+        sampler = jax.jit(lambda x, c: euler_sample(gctm, state.ema_params, x, c, sampler_steps))
+        fns[f'sampler{sampler_steps}_b{b}'] = lambda x1=x1, cond=cond, f=sampler: f(x1, cond)
+    seconds = time_calls(fns, repeats=5, rounds=5)
+    ms = {k: 1000 * v for k, v in seconds.items()}
+    return {
+        'config': name,
+        'num_candidates': n,
+        'coarse_times': len(pc.coarse_times),
+        'refine_steps': pc.refine_steps,
+        'top_m': pc.top_m,
+        'latency_ms': ms,
+        'latency_ms_single_query': ms['mcplanner_b1'],
+        'latency_ms_decision_single_query': ms['decision_b1'],
+        f'latency_ms_{sampler_steps}_step_sampler': ms[f'sampler{sampler_steps}_b1'],
+        'speedup_vs_sampler': ms[f'sampler{sampler_steps}_b1'] / ms['mcplanner_b1'],
+        'batch': batch,
+        'per_query_ms_batched': ms[f'mcplanner_b{batch}'] / batch,
+    }
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument('--configs', nargs='+', default=['cpu', 'paper'])
+    p.add_argument('--batch', type=int, default=64)
+    p.add_argument('--sampler-steps', type=int, default=100)
+    p.add_argument('--out', default=None)
+    args = p.parse_args()
+    t0 = time.time()
+    rows = {name: bench(name, args.batch, args.sampler_steps) for name in args.configs}
+    for r in rows.values():
+        print(
+            f'{r["config"]:6s} MCPlanner call {r["latency_ms_single_query"]:7.2f} ms (1 query), '
+            f'{r["per_query_ms_batched"]:6.2f} ms/query batched x{r["batch"]}; two-level decision '
+            f'{r["latency_ms_decision_single_query"]:7.2f} ms; {args.sampler_steps}-step sampler '
+            f'{r[f"latency_ms_{args.sampler_steps}_step_sampler"]:8.2f} ms -> {r["speedup_vs_sampler"]:.1f}x'
+        )
+    main_row = rows.get('cpu', next(iter(rows.values())))
+    out = {
+        'hardware': hardware.describe(),
+        'command': 'python bench/plan_bench.py ' + ' '.join(sys.argv[1:]),
+        'configs': rows,
+        'latency_ms_single_query': main_row['latency_ms_single_query'],
+        'latency_ms_100_step_sampler': main_row.get('latency_ms_100_step_sampler'),
+        'speedup_vs_100_step': main_row['speedup_vs_sampler'],
+        'wall_s': round(time.time() - t0, 1),
+    }
+    if args.out:
+        write_json(args.out, out)
+
+
+if __name__ == '__main__':
+    main()
