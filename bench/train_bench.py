@@ -72,6 +72,11 @@ def main():
     p.add_argument('--configs', nargs='+', default=['cpu', 'paper'])
     p.add_argument('--repeats', type=int, default=10)
     p.add_argument('--out', default=None, help='write the results JSON here')
+    p.add_argument(
+        '--train-summary',
+        default=None,
+        help='a train_summary_*.json of a cpu-config run on PointMaze medium, whose measured minutes go into the JSON',
+    )
     args = p.parse_args()
     t0 = time.time()
     peak = matmul_peak_flops()
@@ -101,6 +106,11 @@ def main():
     main_row = out['configs'].get('cpu', rows[0])
     out['update_cost_ratio_vs_fm'] = main_row['update_cost_ratio_vs_fm']
     out['fraction_of_peak'] = main_row['fraction_of_peak']
+    if args.train_summary:
+        with open(args.train_summary) as f:
+            run = json.load(f)
+        out['cpu_config_train_minutes_pointmaze_medium'] = run['minutes_this_call']
+        out['cpu_config_train_run'] = run
     if args.out:
         write_json(args.out, out)
     else:

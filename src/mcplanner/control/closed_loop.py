@@ -5,6 +5,7 @@ dense plans, whose actions are executed in order until the next call. Finished e
 """
 
 import dataclasses
+import time
 
 import jax
 import numpy as np
@@ -24,8 +25,6 @@ class EpisodeLog:
 
 
 def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, show_progress=True):
-    import time
-
     norm = trained.normalizer
     obs, goals = [], []
     for env, kw in zip(envs, reset_kwargs, strict=True):

@@ -1,0 +1,92 @@
+"""Plan validity of a trained PointMaze run: how many keyframes of generated plans fall inside walls.
+
+    python bench/plan_validity.py --checkpoint runs/pointmaze-medium-navigate-v0/cpu-seed0 [--out FILE]
+
+Queries are (start, goal, stride) of windows drawn from the validation split, so they are in distribution. For
+each stride it compares the data itself, the straight-line prior, the one-step GCTM map G(x1, 1, 0), the
+two-step chain G(G(x1, 1, 0.2), 0.2, 0) that plans use, and a 20-step Euler integration of the FM denoiser.
+"""
+
+import argparse
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mcplanner import hardware
+from mcplanner.data import files
+from mcplanner.data.maze_geometry import MazeGeometry
+from mcplanner.data.sampler import WindowSampler
+from mcplanner.evaluation.protocol import make_eval_env
+from mcplanner.gctm.model import condition
+from mcplanner.gctm.prior import linear_prior
+from mcplanner.planners.baselines.flow_matching import euler_sample
+from mcplanner.storage import write_json
+from mcplanner.training.components import load_trained
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument('--checkpoint', required=True)
+    p.add_argument('--queries', type=int, default=128)
+    p.add_argument('--dataset-dir', default=None)
+    p.add_argument('--out', default=None)
+    args = p.parse_args()
+    tm = load_trained(args.checkpoint)
+    env = make_eval_env(tm.dataset)
+    geo = MazeGeometry.from_env(env)
+    env.close()
+    norm = tm.normalizer
+    _, val = files.load_pair(tm.dataset, args.dataset_dir)
+    h, q = tm.config.model.horizon, args.queries
+    ws = WindowSampler(val['observations'], val['actions'], val['terminals'], h, tm.config.model.strides, norm)
+    one = jnp.ones(q)
+    rows = {}
+    for stride in ws.strides:
+        rng = np.random.default_rng(stride)
+        b = ws.windows(rng.choice(ws._valid_starts[ws.strides.index(stride)], q), np.full(q, stride))
+        s, g = jnp.asarray(b.start), jnp.asarray(b.goal)
+        x1 = linear_prior(s, g, h, tm.act_dim) + tm.config.model.prior_sigma * jax.random.normal(
+            jax.random.PRNGKey(0), (q, h, tm.obs_dim + tm.act_dim)
+        )
+        c = condition(s, g, jnp.full(q, stride))
+        G = lambda x, t, u, c=c: tm.gctm.G(tm.params, x, t * one, u * one, c)  # noqa: E731
+        plans = {
+            'data': b.states,
+            'prior': x1,
+            'G(x1,1,0)': G(x1, 1.0, 0.0),
+            'two-step chain': G(G(x1, 1.0, 0.2), 0.2, 0.0),
+            'FM Euler 20': euler_sample(tm.gctm, tm.params, x1, c, 20),
+        }
+        rows[stride] = {}
+        for name, v in plans.items():
+            xy = norm.denorm_obs(np.asarray(v)[..., : tm.obs_dim])
+            walls = geo.in_wall(xy)
+            rows[stride][name] = {
+                'keyframes_in_walls': float(walls.mean()),
+                'plans_touching_walls': float(walls.any(1).mean()),
+            }
+        print(
+            f'stride {stride:2d}: '
+            + '  '.join(
+                f'{k} {100 * r["keyframes_in_walls"]:.0f}%/{100 * r["plans_touching_walls"]:.0f}%'
+                for k, r in rows[stride].items()
+            )
+        )
+    print('(keyframes in walls / plans touching a wall)')
+    out = {
+        'checkpoint': args.checkpoint,
+        'step': tm.step,
+        'dataset': tm.dataset,
+        'queries_per_stride': q,
+        'by_stride': rows,
+        'hardware': hardware.describe(),
+        'command': 'python bench/plan_validity.py ' + ' '.join(sys.argv[1:]),
+    }
+    if args.out:
+        write_json(args.out, out)
+
+
+if __name__ == '__main__':
+    main()
