@@ -1,6 +1,5 @@
 """`mcplanner eval DATASET --checkpoint DIR [DIR ...]`: the OGBench protocol on trained runs."""
 
-import dataclasses
 import os
 
 from mcplanner import configs
@@ -60,7 +59,7 @@ def run(args):
         tasks,
         episodes,
         args.eval_seed,
-        dataclasses.replace(planner),
+        planner,
         command_line(),
         show_progress=not args.no_progress,
     )

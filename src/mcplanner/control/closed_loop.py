@@ -19,6 +19,7 @@ class EpisodeLog:
     success: np.ndarray  # [E] bool, info['success'] at each episode's last step
     length: np.ndarray  # [E] steps taken
     paths: list  # per env: [T, obs_dim] executed observations
+    goals: np.ndarray  # [E, obs_dim] each episode's goal observation (info['goal'] at reset)
     first_plan: dict  # for plots: dense/coarse states and subgoal of the first planning call, per env (raw units)
     planner_calls: int
     plan_seconds: float
@@ -83,4 +84,4 @@ def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, s
         bar.update(1)
         bar.set_postfix(active=int(active.sum()), success=int(success.sum()))
     bar.close()
-    return EpisodeLog(success, length, [np.asarray(p) for p in paths], first_plan, calls, plan_seconds)
+    return EpisodeLog(success, length, [np.asarray(p) for p in paths], goals, first_plan, calls, plan_seconds)

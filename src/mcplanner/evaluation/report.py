@@ -49,7 +49,7 @@ def evaluate_runs(
                     path,
                     geometry,
                     log.paths[i][0],
-                    _goal_of(trained.dataset, task),
+                    log.goals[i],
                     coarse=fp['coarse'][i],
                     dense=fp['dense'][i],
                     executed=log.paths[i],
@@ -89,10 +89,3 @@ def evaluate_runs(
     )
     summary['plots'] = plots_made
     return summary
-
-
-def _goal_of(dataset, task):
-    env = make_eval_env(dataset)
-    info = env.unwrapped.task_infos[task - 1]
-    env.close()
-    return np.asarray(info['goal_xy'])
