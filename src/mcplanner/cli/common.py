@@ -1,5 +1,6 @@
 """Arguments and helpers shared by subcommands."""
 
+import os
 import shlex
 import sys
 
@@ -28,3 +29,12 @@ def command_line():
 
 def default_workdir(dataset, config_name, seed):
     return f'runs/{dataset}/{config_name}-seed{seed}'
+
+
+def print_eval_summary(out, summary):
+    """The Table-1-style row, per-task success and where the files are, after an evaluation."""
+    with open(os.path.join(out, 'table.md')) as f:
+        print(f.read())
+    for k, v in summary['per_task_success'].items():
+        print(f'  {k}: {v:.1f}%')
+    print(f'results: {out}/results.json  plots: {out}/plots/')

@@ -3,7 +3,7 @@
 import os
 
 from mcplanner import configs
-from mcplanner.cli.common import command_line
+from mcplanner.cli.common import command_line, print_eval_summary
 from mcplanner.errors import UserError
 from mcplanner.evaluation.report import evaluate_runs
 
@@ -63,9 +63,5 @@ def run(args):
         command_line(),
         show_progress=not args.no_progress,
     )
-    with open(os.path.join(out, 'table.md')) as f:
-        print(f.read())
-    for k, v in s['per_task_success'].items():
-        print(f'  {k}: {v:.1f}%')
-    print(f'results: {out}/results.json  plots: {out}/plots/')
+    print_eval_summary(out, s)
     return 0

@@ -2,7 +2,13 @@
 
 import os
 
-from mcplanner.cli.common import add_config_args, command_line, config_from_args, default_workdir
+from mcplanner.cli.common import (
+    add_config_args,
+    command_line,
+    config_from_args,
+    default_workdir,
+    print_eval_summary,
+)
 from mcplanner.data.make import make_dataset
 from mcplanner.evaluation.report import evaluate_runs
 from mcplanner.training.loop import train
@@ -43,9 +49,5 @@ def run(args):
     summary = evaluate_runs(
         [workdir], out, config.eval.tasks, episodes, config.eval.seed, None, command_line(), show_progress=progress
     )
-    with open(os.path.join(out, 'table.md')) as f:
-        print(f.read())
-    for k, v in summary['per_task_success'].items():
-        print(f'  {k}: {v:.1f}%')
-    print(f'results: {out}/results.json  plots: {out}/plots/')
+    print_eval_summary(out, summary)
     return 0
