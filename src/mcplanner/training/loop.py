@@ -65,7 +65,16 @@ def train(
     obs_dim, act_dim = train_arrays['observations'].shape[1], train_arrays['actions'].shape[1]
 
     mngr = checkpoint.manager(os.path.join(workdir, 'checkpoints'), keep=tc.keep_checkpoints)
-    stats = preconditioning_stats(sampler, config.model.prior_sigma, np.random.default_rng([tc.seed, 12345]))
+    resuming = resume and mngr.latest_step() is not None
+    if resuming:  # the saved run's stats define its model: read them instead of estimating them again
+        saved, _ = checkpoint.restore_record(mngr)
+        if saved['dataset'] != dataset:
+            raise UserError(f'--resume: {workdir} holds a run on {saved["dataset"]}, not {dataset}')
+        stats = saved['stats']
+    elif mngr.latest_step() is not None:
+        raise UserError(f'{workdir} already has checkpoints; pass --resume to continue or choose another --workdir')
+    else:
+        stats = preconditioning_stats(sampler, config.model.prior_sigma, np.random.default_rng([tc.seed, 12345]))
     record = {
         'config': config.to_dict(),
         'dataset': dataset,
@@ -78,14 +87,8 @@ def train(
     gctm = make_gctm(config.model, obs_dim + act_dim, stats)
     state, tx = init_state(config, gctm, obs_dim, act_dim)
     start_step = 0
-    if resume and mngr.latest_step() is not None:
-        state, saved, start_step = checkpoint.restore(mngr, state, None)
-        if saved['dataset'] != dataset:
-            raise UserError(f'--resume: {workdir} holds a run on {saved["dataset"]}, not {dataset}')
-        record['stats'] = saved['stats']
-        gctm = make_gctm(config.model, obs_dim + act_dim, saved['stats'])
-    elif mngr.latest_step() is not None:
-        raise UserError(f'{workdir} already has checkpoints; pass --resume to continue or choose another --workdir')
+    if resuming:
+        state, _, start_step = checkpoint.restore(mngr, state, None)
     write_json(os.path.join(workdir, 'config.json'), {**config.to_dict(), 'dataset': dataset})
     logger = MetricsLogger(
         os.path.join(workdir, 'metrics.csv'),
