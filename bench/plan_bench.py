@@ -17,7 +17,7 @@ import numpy as np
 
 from mcplanner import configs, hardware
 from mcplanner.control.hierarchy import hierarchical_plan
-from mcplanner.gctm.model import condition, make_gctm
+from mcplanner.gctm.model import condition, make_gctm, uniform_stats
 from mcplanner.gctm.prior import linear_prior
 from mcplanner.planners.baselines.flow_matching import euler_sample
 from mcplanner.planners.mcplanner import PlannerModel, plan
@@ -33,7 +33,7 @@ OBS, ACT = 2, 2
 def bench(name, batch, sampler_steps):
     config = configs.load(name)
     pc = config.planner
-    gctm = make_gctm(config.model, OBS + ACT, {'var0': 1.0, 'var1': 0.9, 'cov01': 0.8})
+    gctm = make_gctm(config.model, OBS, OBS + ACT, uniform_stats(config.model.strides, OBS + ACT))
     state, _ = init_state(config, gctm, OBS, ACT)
     pm = PlannerModel(gctm, state.critic.net, OBS, ACT, config.model.horizon, config.critic.discount)
     cp = state.critic.params

@@ -16,7 +16,7 @@ import jax
 import numpy as np
 
 from mcplanner import configs, hardware
-from mcplanner.gctm.model import make_gctm
+from mcplanner.gctm.model import make_gctm, uniform_stats
 from mcplanner.planners.baselines.flow_matching import fm_update
 from mcplanner.storage import write_json
 from mcplanner.training.components import init_state
@@ -32,8 +32,8 @@ def bench_config(name, repeats):
     config = configs.load(name)
     # The ratio compares generative-model updates; the critic (a separate small MLP) is timed on its own line.
     no_critic = dataclasses.replace(config, critic=dataclasses.replace(config.critic, enabled=False))
-    stats = {'var0': 1.0, 'var1': 0.9, 'cov01': 0.8}
-    gctm = make_gctm(config.model, OBS_DIM + ACT_DIM, stats)
+    stats = uniform_stats(config.model.strides, OBS_DIM + ACT_DIM)
+    gctm = make_gctm(config.model, OBS_DIM, OBS_DIM + ACT_DIM, stats)
     rng = np.random.default_rng(0)
     batch, goal_batch = synthetic_batches(
         rng, config.train.batch_size, config.model.horizon, OBS_DIM, ACT_DIM, config.model.strides

@@ -124,3 +124,56 @@ def test_control_loss_zero_for_orthogonal_columns_and_unbiased_otherwise():
     draws = jax.vmap(lambda k: control_orthogonality(lin, jnp.zeros((1, d)), k)[0])(keys)
     assert float(draws.mean()) == pytest.approx(exact, rel=0.1)
     assert exact > 1.0
+
+
+class _Net:
+    """A stand-in network that returns a fixed tensor, so that g's preconditioning can be checked exactly."""
+
+    out_dim = 3
+
+    def __init__(self, f):
+        self.f = f
+
+    def apply(self, params, x, t, s, cond):
+        return self.f
+
+
+def test_g_works_in_residual_coordinates_with_per_stride_stats():
+    from mcplanner.gctm.model import GCTM, condition
+
+    # obs_dim 2, act_dim 1; stride 1 and 4 get different per-channel statistics.
+    var0 = ((0.01, 0.02, 0.5), (1.0, 2.0, 0.4))
+    var1 = ((0.0025,) * 3, (0.0025,) * 3)
+    cov01 = ((0.001, 0.0, 0.0), (0.0, 0.001, 0.0))
+    f = jnp.full((2, 4, 3), 0.3)
+    gctm = GCTM(_Net(f), 2, (1, 4), var0, var1, cov01, 0.05)
+    start, goal = jnp.array([[0.0, 0.0], [1.0, 1.0]]), jnp.array([[3.0, 0.0], [1.0, -2.0]])
+    cond = condition(start, goal, jnp.array([1, 4]))
+    np.testing.assert_array_equal(gctm._stride_rows(cond), [0, 1])
+    line = linear_prior(start, goal, 4, 1)
+    x = line + 0.1
+    t = jnp.array([1.0, 0.5])
+    out = gctm.g(None, x, t, t, cond)
+    for b in range(2):
+        c_in, c_skip, c_out = preconditioning(t[b], jnp.array(var0[b]), jnp.array(var1[b]), jnp.array(cov01[b]))
+        np.testing.assert_allclose(out[b], line[b] + c_skip * 0.1 + c_out * 0.3, rtol=1e-5)
+    # Eq. 5 is unchanged by the change of coordinates.
+    np.testing.assert_allclose(gctm.G(None, x, t, t, cond), x, rtol=1e-6)
+
+
+def test_preconditioning_stats_per_stride_and_channel():
+    from mcplanner.data.sampler import WindowSampler
+    from mcplanner.training.components import preconditioning_stats
+
+    rng = np.random.default_rng(0)
+    steps = np.cumsum(rng.normal(size=(4000, 2)), 0).astype(np.float32)  # a random walk: residuals grow with stride
+    terminals = np.zeros(4000, bool)
+    terminals[999::1000] = True
+    sampler = WindowSampler(steps, rng.uniform(-1, 1, (4000, 2)), terminals, 8, [1, 8])
+    stats = preconditioning_stats(sampler, 0.05, np.random.default_rng(1), windows_per_stride=512)
+    assert stats['strides'] == [1, 8]
+    var0 = np.asarray(stats['var0'])
+    assert var0.shape == (2, 4)
+    assert (var0[1, :2] > 4 * var0[0, :2]).all()  # state residuals: stride 8 >> stride 1
+    np.testing.assert_allclose(np.asarray(stats['var1']), 0.0025, rtol=0.1)  # only the latent is left in x1
+    assert np.abs(np.asarray(stats['cov01'])).max() < 1e-3  # independent latent

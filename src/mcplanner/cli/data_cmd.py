@@ -7,7 +7,7 @@ import sys
 
 from mcplanner.data import files
 from mcplanner.data.make import make_dataset
-from mcplanner.data.registry import DATASETS, NEEDS_EXPERT, dataset_dir
+from mcplanner.data.registry import DATASETS, EXPERT_FAMILIES, dataset_dir
 from mcplanner.storage import write_json
 
 
@@ -31,6 +31,11 @@ def add_parser(sub):
     make.add_argument('--seed', type=int, default=0)
     make.add_argument('--dataset-dir', default=None, help='default: $OGBENCH_DATA_DIR or ~/.ogbench/data')
     make.add_argument('--force', action='store_true', help='overwrite existing files (official downloads too)')
+    make.add_argument(
+        '--expert',
+        default=None,
+        help='expert run dir for datasets collected by a trained expert (antmaze): default runs/experts/ant',
+    )
     make.set_defaults(func=run_make)
 
     inf = dsub.add_parser('info', help='transitions, episodes, lengths, per-dimension ranges, file sizes')
@@ -46,7 +51,9 @@ def add_parser(sub):
 
 def run_make(args):
     command = 'mcplanner ' + ' '.join(shlex.quote(a) for a in sys.argv[1:])
-    out = make_dataset(args.name, args.dataset_dir, args.episodes, args.seed, args.force, command=command)
+    out = make_dataset(
+        args.name, args.dataset_dir, args.episodes, args.seed, args.force, command=command, expert_dir=args.expert
+    )
     if out['status'] == 'exists':
         print(f'{args.name}: files exist, kept as they are (use --force to regenerate): {out["paths"][0]}')
     else:
@@ -100,6 +107,6 @@ def run_info(args):
 
 def run_list(args):
     for name, spec in sorted(DATASETS.items()):
-        print(f'{name:34s} {spec.episodes:>5d} x {spec.episode_steps} steps  ({spec.kind})')
-    print('needs a trained expert (not yet): ' + ', '.join(NEEDS_EXPERT))
+        needs = f', needs the {EXPERT_FAMILIES[spec.family]} expert' if spec.family in EXPERT_FAMILIES else ''
+        print(f'{name:34s} {spec.episodes:>5d} x {spec.episode_steps} steps  ({spec.kind}{needs})')
     return 0

@@ -24,9 +24,9 @@ def build_parser():
 
 
 def _optional_modules():
-    from mcplanner.cli import bench_cmd, eval_cmd, plan_cmd, report_cmd, run_cmd, train_cmd
+    from mcplanner.cli import bench_cmd, eval_cmd, expert_cmd, plan_cmd, report_cmd, run_cmd, train_cmd
 
-    return [run_cmd, train_cmd, eval_cmd, plan_cmd, report_cmd, bench_cmd]
+    return [run_cmd, train_cmd, eval_cmd, plan_cmd, report_cmd, bench_cmd, expert_cmd]
 
 
 def main(argv=None):

@@ -1,7 +1,7 @@
 """Run a batch of gymnasium envs in closed loop on the planner's actions, replanning on a fixed schedule.
 
 All envs step together; every `replan_every` steps one batched planner call (all envs, all candidates) makes new
-dense plans, whose actions are executed in order until the next call. Finished envs are masked out.
+dense plans, whose actions are executed in order until the next call. Finished envs leave the planner's batch.
 """
 
 import dataclasses
@@ -23,6 +23,15 @@ class EpisodeLog:
     first_plan: dict  # for plots: dense/coarse states and subgoal of the first planning call, per env (raw units)
     planner_calls: int
     plan_seconds: float
+
+
+def _padded_rows(active_rows, total):
+    """The active envs' rows, padded (by repeating the first) to a size in total, ceil(total / 2), ... so that
+    finished episodes stop costing planner compute while the jitted planner sees at most log2(total) shapes."""
+    size = total
+    while size > 1 and (size + 1) // 2 >= len(active_rows):
+        size = (size + 1) // 2
+    return np.concatenate([active_rows, np.full(size - len(active_rows), active_rows[0])])
 
 
 def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, show_progress=True):
@@ -51,18 +60,21 @@ def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, s
         if k == 0:
             rng, key = jax.random.split(rng)
             t0 = time.perf_counter()
+            live = np.flatnonzero(active)
+            rows = _padded_rows(live, e)
             dense, coarse, stride, subgoal = hierarchical_plan(
                 pm,
                 trained.params,
                 trained.critic_params,
-                norm.norm_obs(obs),
-                goal_n,
+                norm.norm_obs(obs[rows]),
+                goal_n[rows],
                 key,
                 pc=pc,
                 sigma=sigma,
                 strides=tuple(strides),
             )
-            actions = np.asarray(norm.denorm_act(np.asarray(dense.actions)))
+            actions = np.zeros((e,) + dense.actions.shape[1:], np.float32)
+            actions[live] = np.asarray(norm.denorm_act(np.asarray(dense.actions)))[: len(live)]
             plan_seconds += time.perf_counter() - t0
             calls += 1
             if first_plan is None:

@@ -12,7 +12,7 @@ from mcplanner.data.maze_geometry import MazeGeometry
 
 
 def _make_env(spec):
-    if spec.family == 'pointmaze':
+    if spec.family in ('pointmaze', 'antmaze'):
         import ogbench.locomaze  # noqa: F401  (registers the envs)
 
         return gymnasium.make(spec.env_name, terminate_at_goal=False, max_episode_steps=spec.episode_steps)
@@ -41,8 +41,14 @@ class _Buffer:
         self.pos += 1
 
 
-def _pointmaze_episodes(spec, env, geometry, rng, total_episodes):
-    """Yields each episode as a list of per-step rows."""
+def point_oracle_action(ob, direction):
+    """OGBench's point 'expert': the unit direction to the oracle subgoal."""
+    return direction
+
+
+def _maze_episodes(spec, env, geometry, rng, total_episodes, expert_action):
+    """Yields each episode as a list of per-step rows. `expert_action(ob, unit direction to the oracle subgoal)`
+    is the noise-free action; Gaussian noise of std `spec.noise` is added and the result clipped to [-1, 1]."""
     u = env.unwrapped
     all_cells = geometry.free_cells
     vertex_cells = geometry.vertex_cells()
@@ -60,7 +66,8 @@ def _pointmaze_episodes(spec, env, geometry, rng, total_episodes):
             xy = u.get_xy()
             direction = geometry.oracle_subgoal(xy, u.cur_goal_xy) - xy
             direction = direction / (np.linalg.norm(direction) + 1e-6)
-            action = np.clip(direction + rng.normal(0.0, spec.noise, 2), -1.0, 1.0)
+            clean = np.asarray(expert_action(ob, direction), np.float64)
+            action = np.clip(clean + rng.normal(0.0, spec.noise, clean.shape), -1.0, 1.0)
             next_ob, _, terminated, truncated, info = env.step(action)
             done = terminated or truncated
             if info['success'] and spec.kind == 'navigate':
@@ -143,9 +150,10 @@ def _manip_episodes(spec, env, rng, total_episodes):
         yield rows
 
 
-def collect(spec, train_episodes, seed, progress=None):
+def collect(spec, train_episodes, seed, progress=None, expert_action=None):
     """Collects `train_episodes` (+10%, at least 1, for validation) episodes; returns (train, val) dicts.
 
+    AntMaze needs `expert_action(ob, direction)`, the trained ant expert (see mcplanner.expert).
     `progress(n)` is called after each episode. The OGBench oracles and env noise draw from numpy's global
     RNG, so it is seeded here too: same seed, same dataset.
     """
@@ -155,8 +163,11 @@ def collect(spec, train_episodes, seed, progress=None):
     rng = np.random.default_rng(seed)
     env = _make_env(spec)
     env.reset(seed=seed)
-    if spec.family == 'pointmaze':
-        episodes = _pointmaze_episodes(spec, env, MazeGeometry.from_env(env), rng, total)
+    if spec.family in ('pointmaze', 'antmaze'):
+        if spec.family == 'antmaze' and expert_action is None:
+            raise ValueError(f'{spec.name} needs expert_action, the trained ant expert')
+        act = point_oracle_action if spec.family == 'pointmaze' else expert_action
+        episodes = _maze_episodes(spec, env, MazeGeometry.from_env(env), rng, total, act)
     else:
         episodes = _manip_episodes(spec, env, rng, total)
     buffer = _Buffer(total, spec.episode_steps)

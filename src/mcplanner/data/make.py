@@ -2,15 +2,18 @@
 
 import time
 
+import numpy as np
 from tqdm import tqdm
 
 from mcplanner import __version__, hardware
 from mcplanner.data import files
 from mcplanner.data.collect import collect
-from mcplanner.data.registry import dataset_paths, get_spec
+from mcplanner.data.registry import EXPERT_FAMILIES, dataset_paths, get_spec
 
 
-def make_dataset(name, directory=None, episodes=None, seed=0, force=False, command=None, show_progress=True):
+def make_dataset(
+    name, directory=None, episodes=None, seed=0, force=False, command=None, show_progress=True, expert_dir=None
+):
     """Generates NAME(.npz, -val.npz) unless both exist (official downloads are kept unless `force`).
 
     Returns a dict with what was done: paths, episodes, transitions, minutes (None when kept as is).
@@ -23,9 +26,12 @@ def make_dataset(name, directory=None, episodes=None, seed=0, force=False, comma
     if episodes < 1:
         raise ValueError(f'--episodes must be at least 1, got {episodes}')
     total = episodes + max(1, episodes // 10)
+    expert_action, expert_meta = None, None
+    if spec.family in EXPERT_FAMILIES:
+        expert_action, expert_meta = _expert(EXPERT_FAMILIES[spec.family], expert_dir)
     start = time.time()
     with tqdm(total=total, desc=f'collect {name}', unit='ep', disable=not show_progress) as bar:
-        train, val = collect(spec, episodes, seed, progress=bar.update)
+        train, val = collect(spec, episodes, seed, progress=bar.update, expert_action=expert_action)
     minutes = (time.time() - start) / 60
     meta = {
         'dataset': name,
@@ -41,5 +47,29 @@ def make_dataset(name, directory=None, episodes=None, seed=0, force=False, comma
         'command': command,
         'hardware': hardware.describe(),
     }
+    if expert_meta is not None:
+        meta['expert'] = expert_meta  # in the sidecar only: OGBench reads the npz keys
     files.write_pair(name, train, val, meta, directory)
     return {'status': 'generated', 'paths': [train_path, val_path], **meta}
+
+
+DEFAULT_EXPERT_DIRS = {'ant': 'runs/experts/ant'}
+
+
+def _expert(agent, expert_dir):
+    """(ob, direction) -> noise-free expert action, and what identifies the expert in the dataset's metadata."""
+    import jax
+
+    from mcplanner.expert.envs import maze_expert_input
+    from mcplanner.expert.sac import policy
+    from mcplanner.expert.train import load_expert
+
+    sac, actor, record = load_expert(expert_dir or DEFAULT_EXPERT_DIRS[agent])
+    key = jax.random.PRNGKey(0)
+
+    def act(ob, direction):
+        x = maze_expert_input(ob, direction)[None]
+        return np.asarray(policy(sac, actor, x, key, deterministic=True))[0]
+
+    meta = {'agent': agent, 'workdir': record['workdir'], 'step': record['step'], 'env': record['env']}
+    return act, meta

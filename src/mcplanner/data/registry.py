@@ -16,7 +16,7 @@ DEFAULT_DATASET_DIR = '~/.ogbench/data'
 class DatasetSpec:
     name: str  # e.g. 'pointmaze-medium-navigate-v0'
     env_name: str  # the gymnasium id, e.g. 'pointmaze-medium-v0'
-    family: str  # 'pointmaze' | 'manipspace'
+    family: str  # 'pointmaze' | 'antmaze' | 'manipspace'
     kind: str  # 'navigate' | 'stitch' | 'play'
     episodes: int  # train episodes at full size
     episode_steps: int  # steps per episode (the env's max_episode_steps during collection)
@@ -28,7 +28,7 @@ class DatasetSpec:
         return self.episodes // 10
 
 
-def _maze_specs():
+def _maze_specs(agent='point', noise=0.5):
     specs = []
     for maze in ['medium', 'large', 'giant', 'teleport']:
         for kind in ['navigate', 'stitch']:
@@ -40,13 +40,13 @@ def _maze_specs():
                 episodes, steps = 1000, 1001
             specs.append(
                 DatasetSpec(
-                    name=f'pointmaze-{maze}-{kind}-v0',
-                    env_name=f'pointmaze-{maze}-v0',
-                    family='pointmaze',
+                    name=f'{agent}maze-{maze}-{kind}-v0',
+                    env_name=f'{agent}maze-{maze}-v0',
+                    family=f'{agent}maze',
                     kind=kind,
                     episodes=episodes,
                     episode_steps=steps,
-                    noise=0.5,
+                    noise=noise,
                     eval_max_steps=1000,
                 )
             )
@@ -81,23 +81,17 @@ def _manip_specs():
     ]
 
 
-DATASETS = {spec.name: spec for spec in _maze_specs() + _manip_specs()}
+# AntMaze: the same goals and episode sizes as PointMaze, actions from the SAC ant expert with noise 0.2.
+DATASETS = {spec.name: spec for spec in _maze_specs() + _maze_specs('ant', 0.2) + _manip_specs()}
 
-# Datasets OGBench publishes that need a trained SAC expert first (issue: AntMaze datasets).
-NEEDS_EXPERT = tuple(
-    f'antmaze-{m}-{k}-v0' for m in ['medium', 'large', 'giant', 'teleport'] for k in ['navigate', 'stitch']
-)
+# Families whose actions come from a trained expert (`mcplanner expert train`), not a scripted oracle.
+EXPERT_FAMILIES = {'antmaze': 'ant'}
 
 
 def get_spec(name):
     """The spec of a dataset name; a clear error listing the supported names otherwise."""
     if name in DATASETS:
         return DATASETS[name]
-    if name in NEEDS_EXPERT:
-        raise UserError(
-            f'dataset {name!r} needs a trained ant expert, which this version cannot make yet. '
-            f'Supported now: {", ".join(sorted(DATASETS))}'
-        )
     raise UserError(f'unknown dataset {name!r}. Supported: {", ".join(sorted(DATASETS))}')
 
 

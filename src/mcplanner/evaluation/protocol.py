@@ -14,7 +14,7 @@ from mcplanner.planners.mcplanner import planner_model
 
 def make_eval_env(dataset):
     spec = get_spec(dataset)
-    if spec.family == 'pointmaze':
+    if spec.family in ('pointmaze', 'antmaze'):
         import ogbench.locomaze  # noqa: F401
     else:
         import ogbench.manipspace  # noqa: F401

@@ -14,21 +14,20 @@ from mcplanner.training import checkpoint, critic_update
 from mcplanner.training.update import TrainState, make_optimizer
 
 
-def preconditioning_stats(sampler, prior_sigma, rng, batches=16, batch_size=256):
-    """Var(x0), Var(x1), Cov(x0, x1) per element over normalized (trajectory, prior) pairs."""
-    x0s, x1s = [], []
-    for _ in range(batches):
-        wb = sampler.sample(rng, batch_size)
+def preconditioning_stats(sampler, prior_sigma, rng, windows_per_stride=2048):
+    """Per stride and channel: Var(x0 - line), Var(x1 - line), Cov(x0 - line, x1 - line) over normalized
+    training windows, where line is the prior without its latent (see gctm/model.py)."""
+    rows = {'var0': [], 'var1': [], 'cov01': []}
+    for k, valid in zip(sampler.strides, sampler._valid_starts, strict=True):
+        wb = sampler.windows(valid[rng.integers(len(valid), size=windows_per_stride)], np.full(windows_per_stride, k))
         x0 = np.concatenate([wb.states, wb.actions], -1)
-        base = np.asarray(linear_prior(jnp.asarray(wb.start), jnp.asarray(wb.goal), x0.shape[1], wb.actions.shape[-1]))
-        x0s.append(x0)
-        x1s.append(base + prior_sigma * rng.standard_normal(x0.shape))
-    x0, x1 = np.concatenate(x0s).ravel(), np.concatenate(x1s).ravel()
-    return {
-        'var0': float(x0.var()),
-        'var1': float(x1.var()),
-        'cov01': float(np.mean((x0 - x0.mean()) * (x1 - x1.mean()))),
-    }
+        line = np.asarray(linear_prior(jnp.asarray(wb.start), jnp.asarray(wb.goal), x0.shape[1], wb.actions.shape[-1]))
+        r0 = (x0 - line).reshape(-1, x0.shape[-1])
+        r1 = prior_sigma * rng.standard_normal(r0.shape)
+        rows['var0'].append(r0.var(0).tolist())
+        rows['var1'].append(r1.var(0).tolist())
+        rows['cov01'].append(np.mean((r0 - r0.mean(0)) * (r1 - r1.mean(0)), 0).tolist())
+    return {'strides': list(sampler.strides), **rows}
 
 
 def init_state(config, gctm, obs_dim, act_dim):
@@ -70,7 +69,7 @@ def load_trained(workdir, step=None):
         )
     record, step = checkpoint.restore_record(mngr, step)
     config = configs.from_dict(record['config'])
-    gctm = make_gctm(config.model, record['obs_dim'] + record['act_dim'], record['stats'])
+    gctm = make_gctm(config.model, record['obs_dim'], record['obs_dim'] + record['act_dim'], record['stats'])
     like, _ = init_state(config, gctm, record['obs_dim'], record['act_dim'])
     state, _, _ = checkpoint.restore(mngr, like, step)
     critic = state.critic

@@ -84,7 +84,7 @@ def train(
         'normalizer': normalizer.to_dict(),
         'stats': stats,
     }
-    gctm = make_gctm(config.model, obs_dim + act_dim, stats)
+    gctm = make_gctm(config.model, obs_dim, obs_dim + act_dim, stats)
     state, tx = init_state(config, gctm, obs_dim, act_dim)
     start_step = 0
     if resuming:

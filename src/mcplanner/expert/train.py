@@ -1,0 +1,181 @@
+"""`mcplanner expert train ant`: SAC on the directional ant, with Orbax checkpoints, exact-state resume, a CSV of
+episode returns and a progress bar.
+
+Each block of `update_every` environment steps is followed by as many SAC updates in one jitted scan (one
+update per environment step, as in SAC, with one dispatch per block). A checkpoint holds the SAC state, the
+replay buffer and the step; on resume the episode in progress restarts from a reset (an env's simulator state
+is not part of the checkpoint), everything else continues where it stopped.
+"""
+
+import dataclasses
+import json
+import os
+import time
+
+import jax
+import numpy as np
+import orbax.checkpoint as ocp
+from tqdm import tqdm
+
+from mcplanner import hardware
+from mcplanner.errors import UserError
+from mcplanner.expert.envs import make_directional_ant
+from mcplanner.expert.replay import ReplayBuffer
+from mcplanner.expert.sac import SAC, SACConfig, policy, update_many
+from mcplanner.storage import write_json
+from mcplanner.training.logger import MetricsLogger
+
+
+@dataclasses.dataclass(frozen=True)
+class ExpertConfig:
+    steps: int = 400_000  # OGBench's ant expert: 400k environment steps
+    start_steps: int = 5000  # uniform random actions first
+    update_every: int = 16
+    reward_scale: float = 20.0  # 1 / dt: the reward becomes the speed along the direction (m/s), O(1) for SAC
+    checkpoint_every: int = 25_600  # a multiple of update_every
+    buffer_size: int = 1_000_000
+    seed: int = 0
+    sac: SACConfig = SACConfig()
+
+
+def _manager(workdir, read_only=False):
+    options = ocp.CheckpointManagerOptions(
+        max_to_keep=2, create=not read_only, enable_async_checkpointing=False, read_only=read_only
+    )
+    return ocp.CheckpointManager(os.path.abspath(os.path.join(workdir, 'checkpoints')), options=options)
+
+
+def _record(config, obs_dim, act_dim, env_id):
+    cfg = dataclasses.asdict(config)
+    return {'config': cfg, 'obs_dim': obs_dim, 'act_dim': act_dim, 'env': env_id}
+
+
+def config_from_record(record):
+    cfg = dict(record['config'])
+    sac = SACConfig(**{**cfg.pop('sac'), 'hidden': tuple(record['config']['sac']['hidden'])})
+    return ExpertConfig(**cfg, sac=sac)
+
+
+def load_expert(workdir):
+    """(sac, actor params, record) of the latest checkpoint under workdir."""
+    if not os.path.isdir(os.path.join(workdir, 'checkpoints')):
+        raise UserError(f'no expert under {workdir}; train one with `mcplanner expert train ant --workdir {workdir}`')
+    mngr = _manager(workdir, read_only=True)
+    step = mngr.latest_step()
+    if step is None:
+        raise UserError(
+            f'no expert checkpoint under {workdir}/checkpoints; train one with `mcplanner expert train ant`'
+        )
+    record = mngr.restore(step, args=ocp.args.Composite(record=ocp.args.JsonRestore()))['record']
+    config = config_from_record(record)
+    sac = SAC(record['obs_dim'], record['act_dim'], config.sac)
+    like = jax.tree.map(ocp.utils.to_shape_dtype_struct, sac.init(0))
+    state = mngr.restore(step, args=ocp.args.Composite(agent=ocp.args.StandardRestore(like)))['agent']
+    return sac, state.actor, {**record, 'step': int(step), 'workdir': os.path.abspath(workdir)}
+
+
+def train_expert(
+    workdir, config, resume=False, show_progress=True, env_factory=make_directional_ant, env_id='online-ant-xy-v0'
+):
+    env = env_factory()
+    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+    sac = SAC(obs_dim, act_dim, config.sac)
+    mngr = _manager(workdir)
+    buffer = ReplayBuffer(min(config.buffer_size, config.steps), obs_dim, act_dim)
+    state = sac.init(config.seed)
+    step = 0
+    if mngr.latest_step() is not None:
+        if not resume:
+            raise UserError(f'{workdir} already holds an expert; pass --resume to continue or choose another --workdir')
+        step = int(mngr.latest_step())
+        saved_record = mngr.restore(step, args=ocp.args.Composite(record=ocp.args.JsonRestore()))['record']
+        filled = int(saved_record['buffer_size'])
+        if filled > buffer.capacity:
+            raise UserError(f'--resume: the saved buffer holds {filled} transitions, more than --steps {config.steps}')
+        like = {'agent': state, 'buffer': buffer.state(filled)}
+        abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, like)
+        out = mngr.restore(step, args=ocp.args.Composite(saved=ocp.args.StandardRestore(abstract)))
+        state = out['saved']['agent']
+        buffer.load(jax.tree.map(np.asarray, out['saved']['buffer']))
+    os.makedirs(workdir, exist_ok=True)
+    record = _record(config, obs_dim, act_dim, env_id)
+    write_json(os.path.join(workdir, 'config.json'), record)
+    logger = MetricsLogger(os.path.join(workdir, 'episodes.csv'), resume_step=step if resume else None)
+
+    def save(at):
+        args = ocp.args.Composite(
+            saved=ocp.args.StandardSave({'agent': state, 'buffer': buffer.state(buffer.size)}),
+            agent=ocp.args.StandardSave(state),
+            record=ocp.args.JsonSave({**record, 'buffer_size': buffer.size}),
+        )
+        mngr.save(int(at), args=args, force=True)
+        mngr.wait_until_finished()
+
+    np.random.seed([config.seed, step])  # the wrapper draws directions from numpy's global RNG
+    obs, _ = env.reset(seed=int(np.random.default_rng([config.seed, step]).integers(2**31)))
+    ep_return, ep_len, episodes = 0.0, 0, 0
+    base_key = jax.random.PRNGKey(config.seed + 1)
+    t0, step0 = time.time(), step
+    bar = tqdm(total=config.steps, initial=step, desc='SAC ant', unit='step', disable=not show_progress)
+    last_metrics = {}
+    while step < config.steps:
+        rng = np.random.default_rng([config.seed, step, 1])  # per block, from the step: resume draws the same
+        act_key = jax.random.fold_in(base_key, step)
+        for _ in range(config.update_every):
+            if step < config.start_steps:
+                action = rng.uniform(-1.0, 1.0, act_dim).astype(np.float32)
+            else:
+                act_key, key = jax.random.split(act_key)
+                action = np.asarray(policy(sac, state.actor, obs[None].astype(np.float32), key))[0]
+            next_obs, reward, terminated, truncated, _ = env.step(action)
+            buffer.add(obs, action, config.reward_scale * reward, next_obs, 0.0 if terminated else 1.0)
+            ep_return += float(reward)
+            ep_len += 1
+            step += 1
+            obs = next_obs
+            if terminated or truncated:
+                episodes += 1
+                sps = (step - step0) / max(time.time() - t0, 1e-9)
+                logger.log(
+                    step,
+                    {
+                        'episode_return': ep_return,
+                        'episode_length': ep_len,
+                        'steps_per_s': sps,
+                        **{k: float(v) for k, v in last_metrics.items()},
+                    },
+                )
+                bar.set_postfix(ret=f'{ep_return:.1f}', len=ep_len)
+                obs, _ = env.reset()
+                ep_return, ep_len = 0.0, 0
+        if step >= config.start_steps:
+            batches = buffer.sample(rng, config.sac.batch_size, config.update_every)
+            state, metrics = update_many(sac, state, batches)
+            last_metrics = jax.device_get(metrics)
+            if not all(np.isfinite(v) for v in last_metrics.values()):
+                raise UserError(f'non-finite SAC loss at step {step}: {last_metrics}; the last good checkpoint is kept')
+        bar.update(config.update_every)
+        if step % config.checkpoint_every < config.update_every or step >= config.steps:
+            save(step)
+    bar.close()
+    env.close()
+    minutes = (time.time() - t0) / 60
+    summary = {
+        'steps': step,
+        'steps_this_run': step - step0,
+        'minutes_this_run': round(minutes, 2),
+        'steps_per_s': round((step - step0) / max(minutes * 60, 1e-9), 1),
+        'hardware': hardware.describe(),
+    }
+    with open(os.path.join(workdir, 'train_log.jsonl'), 'a') as f:
+        f.write(json.dumps(summary) + '\n')
+    return summary
+
+
+def total_minutes(workdir):
+    """Wall minutes over every (resumed) run of this expert, from train_log.jsonl."""
+    path = os.path.join(workdir, 'train_log.jsonl')
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        return round(sum(json.loads(line)['minutes_this_run'] for line in f if line.strip()), 2)
