@@ -104,8 +104,10 @@ def test_existing_files_are_kept_without_force(tmp_path):
 def test_unknown_name_lists_supported():
     with pytest.raises(UserError, match='pointmaze-medium-navigate-v0'):
         get_spec('pointmaze-huge-navigate-v0')
-    with pytest.raises(UserError, match='expert'):
-        get_spec('antmaze-medium-navigate-v0')
+    with pytest.raises(UserError, match='antmaze-medium-navigate-v0'):
+        get_spec('humanoidmaze-medium-navigate-v0')
+    assert get_spec('antmaze-large-stitch-v0').family == 'antmaze'
+    assert get_spec('antmaze-large-stitch-v0').noise == 0.2
 
 
 def test_truncated_file_names_file_and_fix(tmp_path):

@@ -14,7 +14,8 @@ import pytest
 from mcplanner.errors import UserError
 from mcplanner.expert.replay import ReplayBuffer
 from mcplanner.expert.sac import SAC, SACConfig, policy, sample_action, update_many
-from mcplanner.expert.train import ExpertConfig, load_expert, train_expert
+from mcplanner.expert.train import ExpertConfig, load_expert, minutes_until, train_expert
+from mcplanner.training.logger import read_csv
 
 TINY_SAC = SACConfig(hidden=(32, 32), batch_size=64, lr=1e-3)
 
@@ -128,9 +129,9 @@ def test_resume_continues_and_refuses_without_flag(tmp_path):
     train_expert(str(tmp_path / 'a'), config, resume=True, show_progress=False, env_factory=DirectionToy, env_id='toy')
     _, _, record = load_expert(str(tmp_path / 'a'))
     assert record['step'] == 96
-    with open(tmp_path / 'a' / 'train_log.jsonl') as f:
-        runs = [json.loads(line) for line in f]
-    assert [r['steps'] for r in runs] == [48, 96]
+    log = str(tmp_path / 'a' / 'episodes.csv')
+    minutes = [float(r['wall_minutes']) for r in read_csv(log)]
+    assert minutes == sorted(minutes) and minutes[-1] == pytest.approx(minutes_until(log))
 
 
 def test_missing_expert_is_a_clear_error(tmp_path):

@@ -65,7 +65,7 @@ def run_eval(args):
     import json
 
     from mcplanner.expert.evaluate import direction_following, maze_success
-    from mcplanner.expert.train import load_expert, total_minutes
+    from mcplanner.expert.train import load_expert, minutes_until
 
     _check_agent(args.agent)
     workdir = args.workdir or DEFAULT_WORKDIR.format(agent=args.agent)
@@ -74,7 +74,7 @@ def run_eval(args):
         'agent': args.agent,
         'workdir': os.path.abspath(workdir),
         'train_steps': record['step'],
-        'train_minutes': total_minutes(workdir),
+        'train_minutes': round(minutes_until(os.path.join(workdir, 'episodes.csv'), record['step']), 2),
         'direction': direction_following(sac, actor, episodes=args.direction_episodes, seed=args.seed),
         **maze_success(sac, actor, args.maze, args.episodes, seed=args.seed),
         'command': 'mcplanner ' + ' '.join(shlex.quote(a) for a in sys.argv[1:]),

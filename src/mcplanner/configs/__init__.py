@@ -35,6 +35,7 @@ class TrainConfig:
     double_every: int = 100_000  # ... and doubles every 100k iterations (Table 4)
     n_max: int = 1024
     teacher_steps: int = 2  # at most this many Heun steps from t to u (the EMA teacher)
+    top_fraction: float = 0.0  # share of L_GCTM samples with t = 1, the planner's query time (0: t uniform on the grid)
     ot: bool = True  # conditional OT pairing (False: the "w/o OT" ablation)
     ot_epsilon: float = 0.01
     ot_iterations: int = 30

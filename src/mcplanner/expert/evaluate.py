@@ -72,7 +72,7 @@ def maze_success(sac, actor, maze='antmaze-medium-v0', episodes=50, max_steps=10
         init_ij = cells[rng.integers(len(cells))]
         goal_ij = vertices[rng.integers(len(vertices))]
         obs, _ = env.reset(seed=seed + ep, options=dict(task_info=dict(init_ij=init_ij, goal_ij=goal_ij)))
-        goal_xy = env.unwrapped.cur_goal_xy
+        goal_xy = np.asarray(env.unwrapped.cur_goal_xy, np.float64)
         success, steps = False, 0
         while steps < max_steps:
             obs, _, terminated, truncated, info = env.step(act(obs[None], goal_xy[None])[0])

@@ -8,7 +8,6 @@ is not part of the checkpoint), everything else continues where it stopped.
 """
 
 import dataclasses
-import json
 import os
 import time
 
@@ -23,7 +22,7 @@ from mcplanner.expert.envs import make_directional_ant
 from mcplanner.expert.replay import ReplayBuffer
 from mcplanner.expert.sac import SAC, SACConfig, policy, update_many
 from mcplanner.storage import write_json
-from mcplanner.training.logger import MetricsLogger
+from mcplanner.training.logger import MetricsLogger, read_csv
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,7 +99,9 @@ def train_expert(
     os.makedirs(workdir, exist_ok=True)
     record = _record(config, obs_dim, act_dim, env_id)
     write_json(os.path.join(workdir, 'config.json'), record)
-    logger = MetricsLogger(os.path.join(workdir, 'episodes.csv'), resume_step=step if resume else None)
+    csv_path = os.path.join(workdir, 'episodes.csv')
+    prior_minutes = minutes_until(csv_path, step) if step else 0.0
+    logger = MetricsLogger(csv_path, resume_step=step if resume else None)
 
     def save(at):
         args = ocp.args.Composite(
@@ -139,6 +140,7 @@ def train_expert(
                 logger.log(
                     step,
                     {
+                        'wall_minutes': prior_minutes + (time.time() - t0) / 60,
                         'episode_return': ep_return,
                         'episode_length': ep_len,
                         'steps_per_s': sps,
@@ -160,22 +162,25 @@ def train_expert(
     bar.close()
     env.close()
     minutes = (time.time() - t0) / 60
-    summary = {
+    return {
         'steps': step,
         'steps_this_run': step - step0,
         'minutes_this_run': round(minutes, 2),
+        'train_minutes': round(prior_minutes + minutes, 2),
         'steps_per_s': round((step - step0) / max(minutes * 60, 1e-9), 1),
         'hardware': hardware.describe(),
     }
-    with open(os.path.join(workdir, 'train_log.jsonl'), 'a') as f:
-        f.write(json.dumps(summary) + '\n')
-    return summary
 
 
-def total_minutes(workdir):
-    """Wall minutes over every (resumed) run of this expert, from train_log.jsonl."""
-    path = os.path.join(workdir, 'train_log.jsonl')
-    if not os.path.exists(path):
-        return None
-    with open(path) as f:
-        return round(sum(json.loads(line)['minutes_this_run'] for line in f if line.strip()), 2)
+def minutes_until(csv_path, step=None):
+    """Wall minutes of training up to `step` (default: the end), over every resumed run, from episodes.csv:
+    its `wall_minutes` column, or step / steps_per_s for a log written before that column existed."""
+    if not os.path.exists(csv_path):
+        return 0.0
+    rows = [r for r in read_csv(csv_path) if step is None or int(r['step']) <= step]
+    if not rows:
+        return 0.0
+    last = rows[-1]
+    if last.get('wall_minutes'):
+        return float(last['wall_minutes'])
+    return int(last['step']) / float(last['steps_per_s']) / 60.0

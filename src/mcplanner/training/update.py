@@ -36,7 +36,7 @@ def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
     tc = train_config
     x0 = jnp.concatenate([batch['states'], batch['actions']], axis=-1)
     b, horizon, _ = x0.shape
-    k_eps, k_ot, k_fm, k_t, k_k, k_s, k_ms, k_ctrl = jax.random.split(rng, 8)
+    k_eps, k_ot, k_fm, k_t, k_k, k_s, k_ms, k_ctrl, k_top = jax.random.split(rng, 9)
     base = linear_prior(batch['start'], batch['goal'], horizon, act_dim)
     eps = gctm.prior_sigma * jax.random.normal(k_eps, x0.shape)
     if tc.ot:
@@ -51,6 +51,8 @@ def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
 
     # L_GCTM (Eq. 11): t > u >= s on the grid; the EMA teacher takes up to `teacher_steps` Heun steps t -> u.
     i_t = jax.random.randint(k_t, (b,), 1, n + 1)
+    # The planner only ever queries t = 1; `top_fraction` of the samples start there (0 in Table 4).
+    i_t = jnp.where(jax.random.uniform(k_top, (b,)) < tc.top_fraction, n, i_t)
     i_u = jnp.maximum(i_t - jax.random.randint(k_k, (b,), 1, tc.teacher_steps + 1), 0)
     i_s = jnp.floor(jax.random.uniform(k_s, (b,)) * (i_u + 1)).astype(jnp.int32)
     t, u, s = grid[i_t], grid[i_u], grid[i_s]
