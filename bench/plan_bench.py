@@ -53,6 +53,10 @@ def bench(name, batch, sampler_steps):
         fns[f'mcplanner_b{b}'] = lambda s=s, g=g, st=stride: (
             plan(pm, state.ema_params, cp, s, g, st, key, pc=pc, sigma=sigma).actions
         )
+        # The plan alone, without decoding the winner's coarse subgoals (what the dense level of control calls).
+        fns[f'plan_only_b{b}'] = lambda s=s, g=g, st=stride: (
+            plan(pm, state.ema_params, cp, s, g, st, key, pc=pc, sigma=sigma, with_hierarchy=False).actions
+        )
         fns[f'decision_b{b}'] = lambda s=s, g=g: (
             hierarchical_plan(pm, state.ema_params, cp, s, g, key, pc=pc, sigma=sigma, strides=strides)[0].actions
         )
@@ -71,6 +75,7 @@ def bench(name, batch, sampler_steps):
         'latency_ms': ms,
         'latency_ms_single_query': ms['mcplanner_b1'],
         'latency_ms_decision_single_query': ms['decision_b1'],
+        'latency_ms_plan_only_single_query': ms['plan_only_b1'],
         f'latency_ms_{sampler_steps}_step_sampler': ms[f'sampler{sampler_steps}_b1'],
         'speedup_vs_sampler': ms[f'sampler{sampler_steps}_b1'] / ms['mcplanner_b1'],
         'batch': batch,
@@ -90,7 +95,8 @@ def main():
     for r in rows.values():
         print(
             f'{r["config"]:6s} MCPlanner call {r["latency_ms_single_query"]:7.2f} ms (1 query), '
-            f'{r["per_query_ms_batched"]:6.2f} ms/query batched x{r["batch"]}; two-level decision '
+            f'{r["per_query_ms_batched"]:6.2f} ms/query batched x{r["batch"]}; without subgoal decoding '
+            f'{r["latency_ms_plan_only_single_query"]:7.2f} ms; two-level decision '
             f'{r["latency_ms_decision_single_query"]:7.2f} ms; {args.sampler_steps}-step sampler '
             f'{r[f"latency_ms_{args.sampler_steps}_step_sampler"]:8.2f} ms -> {r["speedup_vs_sampler"]:.1f}x'
         )
