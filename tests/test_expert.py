@@ -181,3 +181,16 @@ def test_antmaze_without_expert_names_the_command(tmp_path):
             show_progress=False,
             expert_dir=str(tmp_path / 'missing'),
         )
+
+
+def test_logger_adds_a_column_that_appears_later(tmp_path):
+    from mcplanner.training.logger import MetricsLogger
+
+    path = str(tmp_path / 'log.csv')
+    log = MetricsLogger(path)
+    log.log(1, {'a': 1.0})
+    log = MetricsLogger(path, resume_step=1)
+    log.log(2, {'a': 2.0, 'wall_minutes': 0.5})
+    rows = read_csv(path)
+    assert [r['step'] for r in rows] == ['1', '2']
+    assert rows[0]['wall_minutes'] == '' and rows[1]['wall_minutes'] == '0.5'

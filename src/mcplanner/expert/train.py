@@ -1,5 +1,5 @@
-"""`mcplanner expert train ant`: SAC on the directional ant, with Orbax checkpoints, exact-state resume, a CSV of
-episode returns and a progress bar.
+"""`mcplanner expert train ant`: SAC on the directional ant, with Orbax checkpoints, resume, a CSV of episode
+returns and a progress bar.
 
 Each block of `update_every` environment steps is followed by as many SAC updates in one jitted scan (one
 update per environment step, as in SAC, with one dispatch per block). A checkpoint holds the SAC state, the

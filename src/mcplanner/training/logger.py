@@ -37,6 +37,8 @@ class MetricsLogger:
 
     def log(self, step, metrics):
         row = {'step': int(step), **{k: float(v) for k, v in sorted(metrics.items())}}
+        if self._fields is not None and not set(row) <= set(self._fields):
+            self._extend_header(row)
         if self._fields is None:
             self._fields = list(row.keys())
             with open(self.path, 'w', newline='') as f:
@@ -47,6 +49,17 @@ class MetricsLogger:
             for k, v in row.items():
                 if k != 'step':
                     self._tb.add_scalar(k, v, step)
+
+    def _extend_header(self, row):
+        """A column that appears later (a resumed run logging a new metric): rewrite the file with it, atomically."""
+        rows = read_csv(self.path) if os.path.exists(self.path) else []
+        self._fields = self._fields + [k for k in row if k not in self._fields]
+        tmp = self.path + '.partial'
+        with open(tmp, 'w', newline='') as f:
+            w = csv.DictWriter(f, fieldnames=self._fields, restval='')
+            w.writeheader()
+            w.writerows(rows)
+        os.replace(tmp, self.path)
 
 
 def read_csv(path):
