@@ -126,6 +126,23 @@ def test_control_loss_zero_for_orthogonal_columns_and_unbiased_otherwise():
     assert exact > 1.0
 
 
+def test_normalized_control_loss_is_scale_free_and_zero_for_orthogonal_columns():
+    d = 6
+    q, _ = np.linalg.qr(np.random.default_rng(0).normal(size=(d, d)))
+    m = np.random.default_rng(1).normal(size=(d, d)).astype(np.float32)
+    linear = lambda mat: lambda e: e.reshape(e.shape[0], -1) @ jnp.asarray(mat.T, jnp.float32)  # noqa: E731
+    eps, key = jnp.zeros((4, d)), jax.random.PRNGKey(3)
+    np.testing.assert_allclose(control_orthogonality(linear(3.0 * q), eps, key, normalized=True), 0.0, atol=1e-9)
+    small = control_orthogonality(linear(m), eps, key, normalized=True)
+    large = control_orthogonality(linear(10.0 * m), eps, key, normalized=True)
+    np.testing.assert_allclose(small, large, rtol=1e-3, atol=1e-9)  # a cosine: scaling J changes nothing
+    assert float(small.max()) > 0.0 and float(small.max()) <= 1.0
+    # The raw Eq. 14 estimate grows with the fourth power of the scale: shrinking J is its cheapest minimum.
+    raw_small = control_orthogonality(linear(m), eps, key)
+    raw_large = control_orthogonality(linear(10.0 * m), eps, key)
+    np.testing.assert_allclose(raw_large, 1e4 * raw_small, rtol=1e-3)
+
+
 class _Net:
     """A stand-in network that returns a fixed tensor, so that g's preconditioning can be checked exactly."""
 

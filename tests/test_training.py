@@ -147,7 +147,11 @@ def test_resume_continues_exactly(tmp_path, data_dir, tiny_config, tiny_run):
     for a, b in zip(whole, split, strict=True):
         for k in a:
             if k.startswith(('train/', 'val/', 'critic/')):
+                if '' in (a[k], b[k]):  # val/* only on val steps
+                    assert a[k] == b[k], (a['step'], k)
+                    continue
                 assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-5, abs=1e-7), (a['step'], k)
+    assert any(r.get('val/loss') for r in split), 'validation losses are logged'
     p1, p2 = load_trained(tiny_run).params, load_trained(workdir).params
     for x, y in zip(jax.tree.leaves(p1), jax.tree.leaves(p2), strict=True):
         np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-7)

@@ -41,6 +41,7 @@ class TrainConfig:
     ot_iterations: int = 30
     use_ms: bool = True  # False: "w/o L_MS"
     use_ctrl: bool = True  # False: "w/o L_ctrl"
+    ctrl_normalized: bool = False  # True: squared cosine of Jacobian column groups (scale-free), not Eq. 14's dots
     ms_subbatch: int = 16  # samples per batch for L_MS (unbiased: a uniform sub-batch and one random interval)
     ctrl_subbatch: int = 16  # samples per batch for L_ctrl (unbiased: a uniform sub-batch)
     grad_clip: float = 1.0

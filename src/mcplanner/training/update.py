@@ -90,7 +90,7 @@ def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
         m = min(tc.ctrl_subbatch, b)
         ones, zeros = jnp.ones((m,)), jnp.zeros((m,))
         plan = lambda e: gctm.G(params, base[:m] + e, ones, zeros, cond[:m])  # noqa: E731
-        terms['ctrl_loss'] = control_orthogonality(plan, eps[:m], k_ctrl).mean()
+        terms['ctrl_loss'] = control_orthogonality(plan, eps[:m], k_ctrl, tc.ctrl_normalized).mean()
         total = total + tc.lambda_ctrl * terms['ctrl_loss']
     terms['loss'] = total
     terms['transport_cost'] = squared_error(x0, x1).mean()
