@@ -47,8 +47,8 @@ def main():
         }
     )
     out = {'checkpoint': args.checkpoint, 'step': tm.step, 'dataset': tm.dataset, 'by_stride': {}}
-    for k, valid in zip(sampler.strides, sampler._valid_starts, strict=True):
-        wb = sampler.windows(valid[rng.integers(len(valid), size=b)], np.full(b, k))
+    for k in sampler.strides:
+        wb = sampler.sample_at_stride(rng, k, b)
         x0 = np.concatenate([wb.states, wb.actions], -1)
         cond = condition(jnp.asarray(wb.start), jnp.asarray(wb.goal), jnp.asarray(wb.stride))
         line = np.asarray(tm.gctm.line(cond, cfg.horizon))

@@ -2,9 +2,8 @@
 
 import json
 import os
-import shlex
-import sys
 
+from mcplanner.cli.common import command_line
 from mcplanner.data import files
 from mcplanner.data.make import make_dataset
 from mcplanner.data.registry import DATASETS, EXPERT_FAMILIES, dataset_dir
@@ -50,9 +49,14 @@ def add_parser(sub):
 
 
 def run_make(args):
-    command = 'mcplanner ' + ' '.join(shlex.quote(a) for a in sys.argv[1:])
     out = make_dataset(
-        args.name, args.dataset_dir, args.episodes, args.seed, args.force, command=command, expert_dir=args.expert
+        args.name,
+        args.dataset_dir,
+        args.episodes,
+        args.seed,
+        args.force,
+        command=command_line(),
+        expert_dir=args.expert,
     )
     if out['status'] == 'exists':
         print(f'{args.name}: files exist, kept as they are (use --force to regenerate): {out["paths"][0]}')

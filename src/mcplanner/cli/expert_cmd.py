@@ -2,9 +2,9 @@
 
 import dataclasses
 import os
-import shlex
-import sys
 
+from mcplanner import hardware
+from mcplanner.cli.common import command_line
 from mcplanner.errors import UserError
 from mcplanner.storage import write_json
 
@@ -77,11 +77,9 @@ def run_eval(args):
         'train_minutes': round(minutes_until(os.path.join(workdir, 'episodes.csv'), record['step']), 2),
         'direction': direction_following(sac, actor, episodes=args.direction_episodes, seed=args.seed),
         **maze_success(sac, actor, args.maze, args.episodes, seed=args.seed),
-        'command': 'mcplanner ' + ' '.join(shlex.quote(a) for a in sys.argv[1:]),
+        'command': command_line(),
+        'hardware': hardware.describe(),
     }
-    from mcplanner import hardware
-
-    out['hardware'] = hardware.describe()
     print(json.dumps(out, indent=2))
     if args.output:
         write_json(args.output, out)

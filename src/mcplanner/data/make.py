@@ -58,18 +58,14 @@ DEFAULT_EXPERT_DIRS = {'ant': 'runs/experts/ant'}
 
 def _expert(agent, expert_dir):
     """(ob, direction) -> noise-free expert action, and what identifies the expert in the dataset's metadata."""
-    import jax
-
-    from mcplanner.expert.envs import maze_expert_input
-    from mcplanner.expert.sac import policy
+    from mcplanner.expert.envs import maze_policy
     from mcplanner.expert.train import load_expert
 
     sac, actor, record = load_expert(expert_dir or DEFAULT_EXPERT_DIRS[agent])
-    key = jax.random.PRNGKey(0)
+    batched = maze_policy(sac, actor)
 
     def act(ob, direction):
-        x = maze_expert_input(ob, direction)[None]
-        return np.asarray(policy(sac, actor, x, key, deterministic=True))[0]
+        return batched(np.asarray(ob)[None], np.asarray(direction)[None])[0]
 
     meta = {'agent': agent, 'workdir': record['workdir'], 'step': record['step'], 'env': record['env']}
     return act, meta

@@ -58,6 +58,11 @@ class WindowSampler:
         actions = self.normalizer.norm_act(act_mean.astype(np.float32))
         return WindowBatch(states, actions, states[:, 0], states[:, -1], strides.astype(np.int32))
 
+    def sample_at_stride(self, rng, stride, batch_size):
+        """Windows of one trained stride, starts uniform over its valid starts."""
+        valid = self._valid_starts[self.strides.index(int(stride))]
+        return self.windows(valid[rng.integers(len(valid), size=batch_size)], np.full(batch_size, int(stride)))
+
     def sample(self, rng, batch_size):
         which = rng.integers(len(self.strides), size=batch_size)
         starts = np.empty(batch_size, np.int64)

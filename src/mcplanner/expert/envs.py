@@ -6,6 +6,7 @@ direction appended to the observation (27 + 2 = 29 dims).
 """
 
 import gymnasium
+import jax
 import numpy as np
 
 ANT_DIRECTION_RESAMPLE = 100
@@ -28,3 +29,15 @@ def maze_expert_input(maze_ob, direction):
     """The AntMaze observation without its xy (first two dims), plus the unit direction to the subgoal."""
     maze_ob = np.asarray(maze_ob, np.float32)
     return np.concatenate([maze_ob[..., 2:], np.asarray(direction, np.float32)], axis=-1)
+
+
+def maze_policy(sac, actor):
+    """(AntMaze obs [E, 29], unit directions to the subgoals [E, 2]) -> the expert's deterministic actions [E, 8]."""
+    from mcplanner.expert.sac import policy
+
+    key = jax.random.PRNGKey(0)  # unused by the deterministic policy
+
+    def act(obs, direction):
+        return np.asarray(policy(sac, actor, maze_expert_input(obs, direction), key, deterministic=True))
+
+    return act

@@ -9,7 +9,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mcplanner.data.maze_geometry import MazeGeometry
-from mcplanner.expert.envs import make_directional_ant, maze_expert_input, unit
+from mcplanner.expert.envs import make_directional_ant, maze_policy, unit
 from mcplanner.expert.sac import policy
 
 
@@ -49,9 +49,9 @@ def maze_action_fn(sac, actor, geometry):
     def act(obs, goal_xy):
         xy = obs[:, :2]
         sub = np.stack([geometry.oracle_subgoal(p, g) for p, g in zip(xy, goal_xy, strict=True)])
-        x = maze_expert_input(obs, unit(sub - xy))
-        return np.asarray(policy(sac, actor, x, jax.random.PRNGKey(0), deterministic=True))
+        return expert(obs, unit(sub - xy))
 
+    expert = maze_policy(sac, actor)
     return act
 
 

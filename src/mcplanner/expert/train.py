@@ -22,6 +22,7 @@ from mcplanner.expert.envs import make_directional_ant
 from mcplanner.expert.replay import ReplayBuffer
 from mcplanner.expert.sac import SAC, SACConfig, policy, update_many
 from mcplanner.storage import write_json
+from mcplanner.training import checkpoint
 from mcplanner.training.logger import MetricsLogger, read_csv
 
 
@@ -38,10 +39,7 @@ class ExpertConfig:
 
 
 def _manager(workdir, read_only=False):
-    options = ocp.CheckpointManagerOptions(
-        max_to_keep=2, create=not read_only, enable_async_checkpointing=False, read_only=read_only
-    )
-    return ocp.CheckpointManager(os.path.abspath(os.path.join(workdir, 'checkpoints')), options=options)
+    return checkpoint.manager(os.path.join(workdir, 'checkpoints'), keep=2, read_only=read_only)
 
 
 def _record(config, obs_dim, act_dim, env_id):
@@ -65,7 +63,7 @@ def load_expert(workdir):
         raise UserError(
             f'no expert checkpoint under {workdir}/checkpoints; train one with `mcplanner expert train ant`'
         )
-    record = mngr.restore(step, args=ocp.args.Composite(record=ocp.args.JsonRestore()))['record']
+    record, _ = checkpoint.restore_record(mngr, step)
     config = config_from_record(record)
     sac = SAC(record['obs_dim'], record['act_dim'], config.sac)
     like = jax.tree.map(ocp.utils.to_shape_dtype_struct, sac.init(0))
@@ -87,7 +85,7 @@ def train_expert(
         if not resume:
             raise UserError(f'{workdir} already holds an expert; pass --resume to continue or choose another --workdir')
         step = int(mngr.latest_step())
-        saved_record = mngr.restore(step, args=ocp.args.Composite(record=ocp.args.JsonRestore()))['record']
+        saved_record, _ = checkpoint.restore_record(mngr, step)
         filled = int(saved_record['buffer_size'])
         if filled > buffer.capacity:
             raise UserError(f'--resume: the saved buffer holds {filled} transitions, more than --steps {config.steps}')
@@ -114,7 +112,7 @@ def train_expert(
 
     np.random.seed([config.seed, step])  # the wrapper draws directions from numpy's global RNG
     obs, _ = env.reset(seed=int(np.random.default_rng([config.seed, step]).integers(2**31)))
-    ep_return, ep_len, episodes = 0.0, 0, 0
+    ep_return, ep_len = 0.0, 0
     base_key = jax.random.PRNGKey(config.seed + 1)
     t0, step0 = time.time(), step
     bar = tqdm(total=config.steps, initial=step, desc='SAC ant', unit='step', disable=not show_progress)
@@ -135,7 +133,6 @@ def train_expert(
             step += 1
             obs = next_obs
             if terminated or truncated:
-                episodes += 1
                 sps = (step - step0) / max(time.time() - t0, 1e-9)
                 logger.log(
                     step,

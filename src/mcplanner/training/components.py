@@ -18,8 +18,8 @@ def preconditioning_stats(sampler, prior_sigma, rng, windows_per_stride=2048):
     """Per stride and channel: Var(x0 - line), Var(x1 - line), Cov(x0 - line, x1 - line) over normalized
     training windows, where line is the prior without its latent (see gctm/model.py)."""
     rows = {'var0': [], 'var1': [], 'cov01': []}
-    for k, valid in zip(sampler.strides, sampler._valid_starts, strict=True):
-        wb = sampler.windows(valid[rng.integers(len(valid), size=windows_per_stride)], np.full(windows_per_stride, k))
+    for k in sampler.strides:
+        wb = sampler.sample_at_stride(rng, k, windows_per_stride)
         x0 = np.concatenate([wb.states, wb.actions], -1)
         line = np.asarray(linear_prior(jnp.asarray(wb.start), jnp.asarray(wb.goal), x0.shape[1], wb.actions.shape[-1]))
         r0 = (x0 - line).reshape(-1, x0.shape[-1])
