@@ -194,3 +194,34 @@ def test_preconditioning_stats_per_stride_and_channel():
     assert (var0[1, :2] > 4 * var0[0, :2]).all()  # state residuals: stride 8 >> stride 1
     np.testing.assert_allclose(np.asarray(stats['var1']), 0.0025, rtol=0.1)  # only the latent is left in x1
     assert np.abs(np.asarray(stats['cov01'])).max() < 1e-3  # independent latent
+
+
+def test_position_features_exact_values():
+    from mcplanner.gctm.model import position_features
+
+    f = np.asarray(position_features(jnp.array([[0.5, -0.25]]), 2))[0]
+    r = np.sqrt(0.5)
+    # x = 0.5: sin(pi/2), sin(pi), cos(pi/2), cos(pi); y = -0.25: sin(-pi/4), sin(-pi/2), cos(-pi/4), cos(-pi/2)
+    np.testing.assert_allclose(f, [1, 0, 0, -1, -r, -1, r, 0], atol=1e-6)
+
+
+def test_gctm_with_position_features_keeps_the_boundary_condition():
+    """The extra inputs change what the network sees, not Eq. 5: G(x, t, t) = x, and g depends on x's xy."""
+    from mcplanner import configs
+    from mcplanner.gctm.model import make_gctm, uniform_stats
+
+    mc = configs.apply_overrides(configs.load('tiny'), {'model.position_freqs': 3}).model
+    gctm = make_gctm(mc, 2, 4, uniform_stats(mc.strides, 4))
+    params = gctm.init(jax.random.PRNGKey(0), mc.horizon)
+    first = jax.tree.leaves(params['params']['Conv_0'])
+    assert any(p.shape[-2:] == (4 + 12, mc.width) for p in first)  # 4 channels + 2 dims x 3 freqs x (sin, cos)
+    x = jax.random.normal(jax.random.PRNGKey(1), (3, mc.horizon, 4))
+    t = jnp.full((3,), 0.7)
+    cond = jnp.concatenate([x[:, 0, :2], x[:, -1, :2], jnp.full((3, 1), 0.4)], -1)
+    np.testing.assert_allclose(gctm.G(params, x, t, t, cond), x, atol=1e-6)
+    # The network's input is the scaled residual followed by the features of x_t's own xy.
+    from mcplanner.gctm.model import position_features
+
+    inp = gctm._net_input(x * 0.5, x)
+    np.testing.assert_allclose(inp[..., :4], x * 0.5)
+    np.testing.assert_allclose(inp[..., 4:], position_features(x[..., :2], 3), atol=1e-6)

@@ -188,3 +188,44 @@ def test_critic_mc_lower_bound():
     v = mc_lower_bound(jnp.array([0, 1, 10, -1]), 0.9)
     np.testing.assert_allclose(v[:3], [0.0, -1.0, -(1 - 0.9**10) / 0.1], rtol=1e-6)
     assert v[3] == -np.inf
+
+
+def test_critic_phase_trains_resumes_exactly_and_is_loaded(tmp_path, data_dir, tiny_config, tiny_run, monkeypatch):
+    """critic.steps > 0: the critic trains in its own phase into RUN/critic, not inside the GCTM update; 2 chunks
+    in one call equal 1 chunk, stop, resume; load_trained prefers it to the state's (absent) critic."""
+    import shutil
+
+    from mcplanner.training import critic_loop
+
+    monkeypatch.setattr(critic_loop, 'CHUNK', 6)
+    config = configs.apply_overrides(tiny_config, {'critic.steps': 12, 'critic.batch_size': 32})
+    whole = str(tmp_path / 'whole')
+    summary = loop.train(config, 'pointmaze-medium-navigate-v0', whole, data_dir, show_progress=False)
+    assert summary['critic_steps'] == 12 and 'critic_minutes_this_call' in summary
+    rows = read_csv(os.path.join(whole, 'critic_metrics.csv'))
+    assert [int(r['step']) for r in rows] == [6, 12]
+    assert all(np.isfinite(float(r['critic/value_loss'])) for r in rows)
+    assert not any(k.startswith('critic/') for k in read_csv(os.path.join(whole, 'metrics.csv'))[0])
+    trained = load_trained(whole)
+    assert trained.critic_net is not None
+
+    # --critic-only into a run trained with its critic alongside: half, then resume to the end.
+    split = str(tmp_path / 'split')
+    shutil.copytree(tiny_run, split)
+    half = configs.apply_overrides(config, {'critic.steps': 6})
+    loop.train(half, 'pointmaze-medium-navigate-v0', split, data_dir, show_progress=False, critic_only=True)
+    loop.train(config, 'pointmaze-medium-navigate-v0', split, data_dir, show_progress=False, critic_only=True)
+    again = loop.train(config, 'pointmaze-medium-navigate-v0', split, data_dir, show_progress=False, critic_only=True)
+    assert again['critic_minutes_this_call'] == 0.0  # finished: nothing retrained
+    resumed = load_trained(split)
+    for x, y in zip(jax.tree.leaves(trained.critic_params), jax.tree.leaves(resumed.critic_params), strict=True):
+        np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-6)
+    in_state = jax.tree.leaves(load_trained(tiny_run).critic_params)
+    assert any(not np.allclose(a, b) for a, b in zip(in_state, jax.tree.leaves(resumed.critic_params), strict=True))
+
+
+def test_critic_only_needs_its_own_phase(tmp_path, data_dir, tiny_config):
+    from mcplanner.errors import UserError
+
+    with pytest.raises(UserError, match='critic.steps'):
+        loop.train(tiny_config, 'pointmaze-medium-navigate-v0', str(tmp_path), data_dir, critic_only=True)

@@ -21,6 +21,11 @@ def add_parser(sub):
     p.add_argument('--dataset-dir', default=None)
     p.add_argument('--resume', action='store_true', help='continue from the last checkpoint in --workdir')
     p.add_argument('--tensorboard', action='store_true', help='also write TensorBoard logs (needs tensorboardX)')
+    p.add_argument(
+        '--critic-only',
+        action='store_true',
+        help='train only the critic (its own phase, into WORKDIR/critic), e.g. for a run trained without one',
+    )
     p.add_argument('--no-progress', action='store_true')
     p.set_defaults(func=run)
 
@@ -38,6 +43,7 @@ def run(args):
         resume=args.resume,
         show_progress=not args.no_progress,
         tensorboard=args.tensorboard,
+        critic_only=args.critic_only,
     )
     summary['command'] = command_line()
     print(json.dumps(summary, indent=2))

@@ -15,6 +15,7 @@ class ModelConfig:
     kernel: int = 5  # (Table 4)
     emb_dim: int = 128
     prior_sigma: float = 0.05  # N(0, 0.05^2 I) perturbation of x1 = the latent code (Table 4)
+    position_freqs: int = 0  # > 0: Fourier features of x_t's xy as extra network inputs (mazes; not in the paper)
     strides: tuple = (1, 4, 16)  # temporal strides of the training windows: dense and coarse levels, one model
 
 
@@ -60,6 +61,8 @@ class CriticConfig:
     expectile: float = 0.9
     lr: float = 0.0003
     target_tau: float = 0.005
+    steps: int = 0  # > 0: the critic's own phase before the GCTM's (training/critic_loop.py); 0: inside its update
+    batch_size: int = 1024  # of the own phase (OGBench's GCIVL batch); alongside, the critic uses train.batch_size
 
 
 @dataclasses.dataclass(frozen=True)

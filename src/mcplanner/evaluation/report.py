@@ -17,10 +17,14 @@ from mcplanner.training.components import load_trained
 
 
 def train_minutes(workdir):
+    """Wall minutes of all training calls of a run: GCTM (with any critic phase) and `--critic-only` calls."""
     total = 0.0
     for path in glob.glob(os.path.join(workdir, 'train_summary_*.json')):
         with open(path) as f:
             total += json.load(f)['minutes_this_call']
+    for path in glob.glob(os.path.join(workdir, 'critic_summary_*.json')):
+        with open(path) as f:
+            total += json.load(f)['critic_minutes_this_call']
     return round(total, 2)
 
 

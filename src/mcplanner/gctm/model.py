@@ -22,6 +22,15 @@ def condition(start, goal, stride):
     return jnp.concatenate([start, goal, (jnp.log2(stride.astype(jnp.float32)) / 5.0)[:, None]], axis=-1)
 
 
+def position_features(xy, n_freq):
+    """sin and cos of the first two state dims (a maze's xy, normalized) at frequencies pi * 2^k, k < n_freq:
+    [..., 2] -> [..., 4 n_freq]. A small conv net turns raw coordinates into a wall map slowly; these make
+    "which cell is this keyframe in" a linear read-out (docs/CONFIGS.md)."""
+    freqs = jnp.pi * 2.0 ** jnp.arange(n_freq, dtype=jnp.float32)
+    angles = xy[..., None] * freqs
+    return jnp.concatenate([jnp.sin(angles), jnp.cos(angles)], axis=-1).reshape(*xy.shape[:-1], -1)
+
+
 def uniform_stats(strides, dim, var0=1.0, var1=0.9, cov01=0.8):
     """The same statistics for every stride and channel (benchmarks and tests that need no data)."""
     table = lambda v: [[float(v)] * dim for _ in strides]  # noqa: E731
@@ -43,6 +52,21 @@ class GCTM:
     var1: tuple
     cov01: tuple
     prior_sigma: float  # std of the latent eps that perturbs x1
+    position_freqs: int = 0  # > 0: x_t's xy enters the network also as Fourier features (position_features)
+
+    def init(self, rng, horizon):
+        """Network params for windows of `horizon` steps."""
+        b, d = 2, self.net.out_dim
+        x = jnp.zeros((b, horizon, d))
+        return self.net.init(
+            rng, self._net_input(x, x), jnp.ones((b,)), jnp.ones((b,)), jnp.zeros((b, 2 * self.obs_dim + 1))
+        )
+
+    def _net_input(self, scaled_residual, x_t):
+        if not self.position_freqs:
+            return scaled_residual
+        xy = x_t[..., : min(2, self.obs_dim)]
+        return jnp.concatenate([scaled_residual, position_features(xy, self.position_freqs)], axis=-1)
 
     def line(self, cond, horizon):
         od = self.obs_dim
@@ -59,7 +83,7 @@ class GCTM:
         pick = lambda table: jnp.asarray(table, jnp.float32)[rows][:, None, :]  # noqa: E731  [B, 1, D]
         c_in, c_skip, c_out = preconditioning(t[:, None, None], pick(self.var0), pick(self.var1), pick(self.cov01))
         r_t = x_t - line
-        f = self.net.apply(params, c_in * r_t, t, s, cond)
+        f = self.net.apply(params, self._net_input(c_in * r_t, x_t), t, s, cond)
         return line + c_skip * r_t + c_out * f
 
     def G(self, params, x_t, t, s, cond):
@@ -101,4 +125,5 @@ def make_gctm(model_config, obs_dim, out_dim, stats):
         var1=_table(stats, 'var1', len(strides), out_dim),
         cov01=_table(stats, 'cov01', len(strides), out_dim),
         prior_sigma=float(model_config.prior_sigma),
+        position_freqs=int(model_config.position_freqs),
     )

@@ -10,7 +10,7 @@ from mcplanner import configs
 from mcplanner.data.normalizer import Normalizer
 from mcplanner.gctm.model import make_gctm
 from mcplanner.gctm.prior import linear_prior
-from mcplanner.training import checkpoint, critic_update
+from mcplanner.training import checkpoint, critic_loop, critic_update
 from mcplanner.training.update import TrainState, make_optimizer
 
 
@@ -30,15 +30,17 @@ def preconditioning_stats(sampler, prior_sigma, rng, windows_per_stride=2048):
     return {'strides': list(sampler.strides), **rows}
 
 
+def critic_alongside(config):
+    """True where the critic trains inside the GCTM update (critic.steps 0); otherwise it has its own phase."""
+    return config.critic.enabled and config.critic.steps == 0
+
+
 def init_state(config, gctm, obs_dim, act_dim):
     rng = jax.random.PRNGKey(config.train.seed)
     rng, k_net, k_critic = jax.random.split(rng, 3)
-    h = config.model.horizon
-    d = obs_dim + act_dim
-    b = 2
-    params = gctm.net.init(k_net, jnp.zeros((b, h, d)), jnp.ones((b,)), jnp.ones((b,)), jnp.zeros((b, 2 * obs_dim + 1)))
+    params = gctm.init(k_net, config.model.horizon)
     tx = make_optimizer(config.train)
-    critic = critic_update.create(k_critic, obs_dim, config.critic) if config.critic.enabled else None
+    critic = critic_update.create(k_critic, obs_dim, config.critic) if critic_alongside(config) else None
     state = TrainState(params, params, tx.init(params), jnp.zeros((), jnp.int32), rng, critic)
     return state, tx
 
@@ -72,14 +74,22 @@ def load_trained(workdir, step=None):
     gctm = make_gctm(config.model, record['obs_dim'], record['obs_dim'] + record['act_dim'], record['stats'])
     like, _ = init_state(config, gctm, record['obs_dim'], record['act_dim'])
     state, _, _ = checkpoint.restore(mngr, like, step)
-    critic = state.critic
+    normalizer = Normalizer.from_dict(record['normalizer'])
+    # A critic trained in its own phase (RUN/critic) is preferred to one trained inside the GCTM update.
+    separate = critic_loop.load_critic(workdir, normalizer)
+    if separate is not None:
+        critic_net, critic_params = separate
+    elif state.critic is not None:
+        critic_net, critic_params = state.critic.net, state.critic.params
+    else:
+        critic_net, critic_params = None, None
     return TrainedModel(
         config=config,
         gctm=gctm,
         params=state.ema_params,
-        critic_net=critic.net if critic is not None else None,
-        critic_params=critic.params if critic is not None else None,
-        normalizer=Normalizer.from_dict(record['normalizer']),
+        critic_net=critic_net,
+        critic_params=critic_params,
+        normalizer=normalizer,
         dataset=record['dataset'],
         obs_dim=record['obs_dim'],
         act_dim=record['act_dim'],

@@ -16,7 +16,8 @@ from mcplanner.gctm.model import make_gctm
 from mcplanner.gctm.time_grid import num_steps
 from mcplanner.storage import write_json
 from mcplanner.training import checkpoint
-from mcplanner.training.components import init_state, preconditioning_stats
+from mcplanner.training.components import critic_alongside, init_state, preconditioning_stats
+from mcplanner.training.critic_loop import train_critic
 from mcplanner.training.logger import MetricsLogger
 from mcplanner.training.update import update, validation_losses
 
@@ -35,10 +36,19 @@ def batch_rng(seed, step, stream):
 
 
 def train(
-    config, dataset, workdir, dataset_dir=None, resume=False, show_progress=True, stop_after=None, tensorboard=False
+    config,
+    dataset,
+    workdir,
+    dataset_dir=None,
+    resume=False,
+    show_progress=True,
+    stop_after=None,
+    tensorboard=False,
+    critic_only=False,
 ):
     """Trains MCPlanner (and its critic) on `dataset`; returns a summary dict. `stop_after` ends the run early
-    after that many steps in this call (used to test resuming)."""
+    after that many steps in this call (used to test resuming). `critic_only` runs the critic's own phase alone
+    (into RUN/critic; for a run trained without one)."""
     tc = config.train
     os.makedirs(workdir, exist_ok=True)
     train_arrays, val_arrays = files.load_pair(dataset, dataset_dir)
@@ -63,6 +73,17 @@ def train(
         val_sampler = None  # validation episodes too short for any window: no val losses
     goals = GoalSampler(train_arrays['observations'], train_arrays['terminals'], normalizer, config.critic.discount)
     obs_dim, act_dim = train_arrays['observations'].shape[1], train_arrays['actions'].shape[1]
+    if critic_only:
+        if not config.critic.enabled or critic_alongside(config):
+            raise UserError(
+                '--critic-only needs critic.enabled true and critic.steps > 0 (e.g. --set critic.steps=20000)'
+            )
+        summary = train_critic(
+            config, train_arrays['observations'], train_arrays['terminals'], normalizer, workdir, show_progress
+        )
+        summary.update(dataset=dataset, config=config.name, hardware=hardware.describe())
+        write_json(os.path.join(workdir, f'critic_summary_{summary["critic_steps"]}.json'), summary)
+        return summary
 
     mngr = checkpoint.manager(os.path.join(workdir, 'checkpoints'), keep=tc.keep_checkpoints)
     resuming = resume and mngr.latest_step() is not None
@@ -75,6 +96,11 @@ def train(
         raise UserError(f'{workdir} already has checkpoints; pass --resume to continue or choose another --workdir')
     else:
         stats = preconditioning_stats(sampler, config.model.prior_sigma, np.random.default_rng([tc.seed, 12345]))
+    critic_summary = {}
+    if config.critic.enabled and not critic_alongside(config):
+        critic_summary = train_critic(
+            config, train_arrays['observations'], train_arrays['terminals'], normalizer, workdir, show_progress
+        )
     record = {
         'config': config.to_dict(),
         'dataset': dataset,
@@ -151,7 +177,8 @@ def train(
         'config': config.name,
         'steps': int(end),
         'resumed_from': int(start_step),
-        'minutes_this_call': round(minutes, 3),
+        'minutes_this_call': round(minutes + critic_summary.get('critic_minutes_this_call', 0.0), 3),
+        **critic_summary,
         'hardware': hardware.describe(),
     }
     write_json(os.path.join(workdir, f'train_summary_{end}.json'), summary)

@@ -1,0 +1,94 @@
+"""How well a trained run's critic knows the maze: its steps-to-goal estimate against the BFS shortest path.
+
+    python bench/critic_quality.py --checkpoint runs/pointmaze-medium-navigate-v0/cpu-seed0 [--out FILE]
+
+For random pairs of free cells (points drawn uniformly inside each cell), the critic's d(s, g) =
+steps_to_goal(V(s, g)) is compared with the BFS distance in cells between them: the Spearman rank correlation,
+and the share of (pair, pair) comparisons ordered the same way. Planning ranks subgoals and candidates by this
+value, so its ranking is what matters, not its scale. The straight-line distance is reported beside it: a
+critic that ranks no better than that has not learned the walls.
+"""
+
+import argparse
+
+import jax.numpy as jnp
+import numpy as np
+
+from mcplanner import hardware
+from mcplanner.data.maze_geometry import MazeGeometry
+from mcplanner.evaluation.protocol import make_eval_env
+from mcplanner.storage import write_json
+from mcplanner.training.components import load_trained
+from mcplanner.training.critic_update import steps_to_goal
+
+
+def _ranks(x):
+    order = np.argsort(x, kind='stable')
+    r = np.empty(len(x))
+    r[order] = np.arange(len(x))
+    return r
+
+
+def spearman(a, b):
+    return float(np.corrcoef(_ranks(a), _ranks(b))[0, 1])
+
+
+def pair_agreement(a, b, rng, n=20000):
+    """Share of random index pairs (i, j) with b_i != b_j that a orders the same way as b."""
+    i, j = rng.integers(0, len(a), n), rng.integers(0, len(a), n)
+    keep = b[i] != b[j]
+    return float(np.mean(np.sign(a[i] - a[j])[keep] == np.sign(b[i] - b[j])[keep]))
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument('--checkpoint', required=True)
+    p.add_argument('--pairs', type=int, default=4000)
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--out', default=None)
+    args = p.parse_args()
+    tm = load_trained(args.checkpoint)
+    if tm.critic_net is None:
+        raise SystemExit(f'{args.checkpoint} was trained without a critic (critic.enabled false)')
+    env = make_eval_env(tm.dataset)
+    geo = MazeGeometry.from_env(env)
+    env.close()
+    rng = np.random.default_rng(args.seed)
+    n = len(geo.free_cells)
+    si, gi = rng.integers(0, n, args.pairs), rng.integers(0, n, args.pairs)
+    jitter = lambda: rng.uniform(-0.4, 0.4, (args.pairs, 2)) * geo.unit  # noqa: E731
+    s_xy = np.stack([geo.ij_to_xy(geo.free_cells[k]) for k in si]) + jitter()
+    g_xy = np.stack([geo.ij_to_xy(geo.free_cells[k]) for k in gi]) + jitter()
+    bfs = geo.dist[si, gi].astype(np.float64)
+    euclid = np.linalg.norm(s_xy - g_xy, axis=-1)
+
+    def lift(xy):  # PointMaze observations are xy; other dims (none here) would stay at the data mean
+        obs = np.tile(tm.normalizer.obs_mean, (len(xy), 1)).astype(np.float32)
+        obs[:, :2] = xy
+        return jnp.asarray(tm.normalizer.norm_obs(obs))
+
+    value = tm.critic_net.apply(tm.critic_params, lift(s_xy), lift(g_xy))
+    d = np.asarray(steps_to_goal(value, tm.config.critic.discount), np.float64)
+    far = bfs >= 3
+    out = {
+        'checkpoint': args.checkpoint,
+        'dataset': tm.dataset,
+        'step': tm.step,
+        'pairs': args.pairs,
+        'spearman_critic_vs_bfs': spearman(d, bfs),
+        'spearman_euclid_vs_bfs': spearman(euclid, bfs),
+        'pair_agreement_critic': pair_agreement(d, bfs, rng),
+        'pair_agreement_euclid': pair_agreement(euclid, bfs, rng),
+        'spearman_critic_vs_bfs_far_pairs': spearman(d[far], bfs[far]),
+        'spearman_euclid_vs_bfs_far_pairs': spearman(euclid[far], bfs[far]),
+        'critic_steps_per_bfs_cell': float(np.median(d[bfs > 0] / bfs[bfs > 0])),
+        'hardware': hardware.describe(),
+    }
+    for k, v in out.items():
+        print(f'{k}: {v:.3f}' if isinstance(v, float) else f'{k}: {v}')
+    if args.out:
+        write_json(args.out, out)
+
+
+if __name__ == '__main__':
+    main()
