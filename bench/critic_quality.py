@@ -6,7 +6,10 @@ For random pairs of free cells (points drawn uniformly inside each cell), the cr
 steps_to_goal(V(s, g)) is compared with the BFS distance in cells between them: the Spearman rank correlation,
 and the share of (pair, pair) comparisons ordered the same way. Planning ranks subgoals and candidates by this
 value, so its ranking is what matters, not its scale. The straight-line distance is reported beside it: a
-critic that ranks no better than that has not learned the walls.
+critic that ranks no better than that has not learned the walls. "Greedy success" walks the cell graph from
+each start cell, always to the free neighbour (or stays) whose centre the critic (or the straight line) puts
+closest to the goal cell's centre, and counts the pairs that reach the goal within 2 x BFS + 2 moves: whether
+the critic alone could steer around the walls.
 """
 
 import argparse
@@ -40,6 +43,24 @@ def pair_agreement(a, b, rng, n=20000):
     return float(np.mean(np.sign(a[i] - a[j])[keep] == np.sign(b[i] - b[j])[keep]))
 
 
+def greedy_success(geo, distance_fn, si, gi):
+    """Share of (start cell, goal cell) pairs that greedy descent of distance_fn(xy_from, xy_to) [P] reaches."""
+    centres = np.stack([geo.ij_to_xy(ij) for ij in geo.free_cells])
+    moves = [(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)]
+    nb = np.array(
+        [[geo._index.get((i + di, j + dj), k) for di, dj in moves] for k, (i, j) in enumerate(geo.free_cells)]
+    )
+    cur = si.copy()
+    budget = 2 * geo.dist[si, gi] + 2
+    reached = cur == gi
+    for step in range(int(budget.max())):
+        cand = nb[cur]  # [P, 5]
+        d = distance_fn(centres[cand].reshape(-1, 2), np.repeat(centres[gi], len(moves), axis=0)).reshape(cand.shape)
+        cur = np.where(reached, cur, cand[np.arange(len(cur)), np.argmin(d, axis=1)])
+        reached |= (cur == gi) & (step < budget)
+    return float(reached.mean())
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--checkpoint', required=True)
@@ -70,6 +91,12 @@ def main():
     value = tm.critic_net.apply(tm.critic_params, lift(s_xy), lift(g_xy))
     d = np.asarray(steps_to_goal(value, tm.config.critic.discount), np.float64)
     far = bfs >= 3
+
+    def critic_distance(a, b):
+        v = tm.critic_net.apply(tm.critic_params, lift(a), lift(b))
+        return np.asarray(steps_to_goal(v, tm.config.critic.discount))
+
+    pairs = min(args.pairs, 1000)
     out = {
         'checkpoint': args.checkpoint,
         'dataset': tm.dataset,
@@ -82,6 +109,10 @@ def main():
         'spearman_critic_vs_bfs_far_pairs': spearman(d[far], bfs[far]),
         'spearman_euclid_vs_bfs_far_pairs': spearman(euclid[far], bfs[far]),
         'critic_steps_per_bfs_cell': float(np.median(d[bfs > 0] / bfs[bfs > 0])),
+        'greedy_success_critic': greedy_success(geo, critic_distance, si[:pairs], gi[:pairs]),
+        'greedy_success_euclid': greedy_success(
+            geo, lambda a, b: np.linalg.norm(a - b, axis=-1), si[:pairs], gi[:pairs]
+        ),
         'hardware': hardware.describe(),
     }
     for k, v in out.items():

@@ -32,6 +32,8 @@ def bench_config(name, repeats):
     config = configs.load(name)
     # The ratio compares generative-model updates; the critic (a separate small MLP) is timed on its own line.
     no_critic = dataclasses.replace(config, critic=dataclasses.replace(config.critic, enabled=False))
+    # '+ critic' is the critic trained inside the update (critic.steps 0), whatever the named config does.
+    alongside = dataclasses.replace(config, critic=dataclasses.replace(config.critic, enabled=True, steps=0))
     stats = uniform_stats(config.model.strides, OBS_DIM + ACT_DIM)
     gctm = make_gctm(config.model, OBS_DIM, OBS_DIM + ACT_DIM, stats)
     rng = np.random.default_rng(0)
@@ -39,7 +41,7 @@ def bench_config(name, repeats):
         rng, config.train.batch_size, config.model.horizon, OBS_DIM, ACT_DIM, config.model.strides
     )
     state_nc, tx = init_state(no_critic, gctm, OBS_DIM, ACT_DIM)
-    state_c, _ = init_state(config, gctm, OBS_DIM, ACT_DIM)
+    state_c, _ = init_state(alongside, gctm, OBS_DIM, ACT_DIM)
     static = dict(gctm=gctm, tx=tx, train_config=config.train, act_dim=ACT_DIM, n=config.train.n0)
     key = jax.random.PRNGKey(0)
     fns = {

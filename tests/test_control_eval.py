@@ -43,6 +43,7 @@ def test_success_counted_as_env_reports(tiny_run, monkeypatch):
             jax.numpy.zeros(b),
             jax.numpy.zeros(b),
             jax.numpy.zeros((b, 4)),
+            jax.numpy.zeros((b, h, 4)),
         )
         return p, p, jax.numpy.ones(b, jax.numpy.int32), goal
 

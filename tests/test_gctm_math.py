@@ -197,7 +197,7 @@ def test_preconditioning_stats_per_stride_and_channel():
 
 
 def test_position_features_exact_values():
-    from mcplanner.gctm.model import position_features
+    from mcplanner.networks.embeddings import position_features
 
     f = np.asarray(position_features(jnp.array([[0.5, -0.25]]), 2))[0]
     r = np.sqrt(0.5)
@@ -220,7 +220,7 @@ def test_gctm_with_position_features_keeps_the_boundary_condition():
     cond = jnp.concatenate([x[:, 0, :2], x[:, -1, :2], jnp.full((3, 1), 0.4)], -1)
     np.testing.assert_allclose(gctm.G(params, x, t, t, cond), x, atol=1e-6)
     # The network's input is the scaled residual followed by the features of x_t's own xy.
-    from mcplanner.gctm.model import position_features
+    from mcplanner.networks.embeddings import position_features
 
     inp = gctm._net_input(x * 0.5, x)
     np.testing.assert_allclose(inp[..., :4], x * 0.5)

@@ -108,3 +108,64 @@ def test_refinement_lowers_terminal_error():
 def test_choose_stride():
     d = jnp.array([0.0, 31.0, 32.0, 100.0, 500.0, 10_000.0])
     np.testing.assert_array_equal(choose_stride(d, (1, 4, 16), 32), [1, 1, 4, 4, 16, 16])
+
+
+@dataclasses.dataclass(frozen=True)
+class EuclidCritic:
+    """V(s, g) = -||s - g||: a critic whose value through a keyframe is known in closed form."""
+
+    def apply(self, params, s, g):
+        return -jnp.linalg.norm(s - g, axis=-1)
+
+
+def test_value_through_keyframe_scores_the_subgoal():
+    from mcplanner.configs import PlannerConfig
+    from mcplanner.planners.mcplanner import critic_via_keyframe
+
+    pm = PlannerModel(gctm=ToyGCTM(), critic_net=EuclidCritic(), obs_dim=2, act_dim=1, horizon=6, discount=0.99)
+    states = jnp.asarray(np.random.default_rng(1).normal(size=(3, 6, 2)), jnp.float32)
+    start, goal, j = jnp.zeros((3, 2)), jnp.ones((3, 2)), jnp.array([0, 2, 5])
+    v = critic_via_keyframe(pm, None, states, start, goal, j)
+    key = np.asarray(states)[np.arange(3), np.asarray(j)]
+    expect = -np.linalg.norm(key, axis=-1) - np.linalg.norm(key - 1.0, axis=-1)
+    np.testing.assert_allclose(v, expect, rtol=1e-5)
+    # In the planner, the winner is the candidate with the best (terminal error - beta * that value).
+    pc = PlannerConfig(num_candidates=8, top_m=2, refine_steps=1, beta=10.0)
+    p = plan(
+        pm,
+        {'w': jnp.float32(0.8)},
+        None,
+        start,
+        goal,
+        jnp.ones(3, jnp.int32),
+        jax.random.PRNGKey(0),
+        pc=pc,
+        sigma=0.5,
+        value_at=jnp.array([2, 2, 2]),
+    )
+    via = critic_via_keyframe(pm, None, p.states, start, goal, jnp.array([2, 2, 2]))
+    np.testing.assert_allclose(p.value, via, rtol=1e-5)
+    np.testing.assert_allclose(p.score, p.terminal_error - 10.0 * via, rtol=1e-5)
+    np.testing.assert_allclose(p.score, p.candidate_scores.min(1), rtol=1e-6)
+
+
+def test_warm_start_latent_is_candidate_zero():
+    from mcplanner.configs import PlannerConfig
+    from mcplanner.gctm.model import condition
+    from mcplanner.gctm.prior import linear_prior
+
+    pm = PlannerModel(gctm=ToyGCTM(), critic_net=None, obs_dim=2, act_dim=1, horizon=6, discount=0.99)
+    params = {'w': jnp.float32(0.8)}
+    start, goal = jnp.zeros((2, 2)), jnp.ones((2, 2))
+    stride = jnp.ones(2, jnp.int32)
+    warm = jnp.asarray(np.random.default_rng(2).normal(size=(2, 6, 3)), jnp.float32)
+    one = PlannerConfig(num_candidates=1, top_m=1, refine_steps=0, beta=0.0)
+    p = plan(pm, params, None, start, goal, stride, jax.random.PRNGKey(0), pc=one, sigma=0.3, warm=warm)
+    np.testing.assert_allclose(p.eps, warm)
+    x1 = linear_prior(start, goal, 6, 1) + warm
+    expect = final_plan(pm, params, x1, condition(start, goal, stride), jnp.asarray(one.coarse_times))
+    np.testing.assert_allclose(p.states, expect[..., :2], rtol=1e-5, atol=1e-6)
+    # With more candidates, the returned latent is the winner's: candidate 0 wins where its score is lowest.
+    many = dataclasses.replace(one, num_candidates=6)
+    q = plan(pm, params, None, start, goal, stride, jax.random.PRNGKey(0), pc=many, sigma=0.3, warm=p.eps)
+    assert (np.asarray(q.score) <= np.asarray(p.score) + 1e-6).all()

@@ -57,6 +57,7 @@ class TrainConfig:
 class CriticConfig:
     enabled: bool = True
     hidden: tuple = (256, 256)
+    position_freqs: int = 0  # > 0: Fourier features of obs's and goal's xy as extra inputs (mazes)
     discount: float = 0.99
     expectile: float = 0.9
     lr: float = 0.0003
@@ -72,8 +73,10 @@ class PlannerConfig:
     refine_steps: int = 2  # r (Table 4)
     refine_lr: float = 0.05  # step size on eps (in units of the latent's std)
     beta: float = 0.1  # weight of the critic's value in the score
+    coarse_value: str = 'hops'  # the coarse plan's critic value: 'hops' (feasibility) or 'subgoal' (through it)
     coarse_times: tuple = (0.8, 0.6, 0.4, 0.2, 0.0)  # K = 5 coarse queries t_k (Eq. 16)
     fine_per_interval: int = 2  # fine times per coarse interval (Eq. 17)
+    warm_start: bool = False  # candidate 0 of each level reuses the previous decision's latent
     replan_every: int = 8  # environment steps between replanning calls (a dense plan spans H - 1 = 31)
 
 
@@ -100,7 +103,12 @@ class Config:
 NAMED = ('paper', 'cpu', 'tiny')
 
 
+CHOICES = {'planner.coarse_value': ('hops', 'subgoal')}
+
+
 def _coerce(current, value, key):
+    if key in CHOICES and value not in CHOICES[key]:
+        raise UserError(f'{key} is one of {", ".join(CHOICES[key])}, got {value!r}')
     if isinstance(current, bool):
         if isinstance(value, str):
             if value.lower() in ('1', 'true', 'yes'):

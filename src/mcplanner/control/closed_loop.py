@@ -49,6 +49,7 @@ def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, s
     paths = [[o.copy()] for o in obs]
     goal_n = norm.norm_obs(goals)
     actions = None
+    warm = None  # per env: the last decision's (coarse eps, dense eps), with planner.warm_start
     first_plan = None
     calls, plan_seconds = 0, 0.0
     sigma = float(trained.config.model.prior_sigma)
@@ -72,7 +73,14 @@ def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, s
                 pc=pc,
                 sigma=sigma,
                 strides=tuple(strides),
+                warm=None if warm is None else (warm[0][rows], warm[1][rows]),
             )
+            if pc.warm_start:
+                if warm is None:
+                    shape = (e,) + dense.eps.shape[1:]
+                    warm = (np.zeros(shape, np.float32), np.zeros(shape, np.float32))
+                warm[0][live] = np.asarray(coarse.eps)[: len(live)]
+                warm[1][live] = np.asarray(dense.eps)[: len(live)]
             actions = np.zeros((e,) + dense.actions.shape[1:], np.float32)
             actions[live] = np.asarray(norm.denorm_act(np.asarray(dense.actions)))[: len(live)]
             plan_seconds += time.perf_counter() - t0

@@ -30,9 +30,10 @@ def estimated_distance(pm, critic_params, obs, goal, fallback_stride):
 
 
 @functools.partial(jax.jit, static_argnames=('pm', 'pc', 'sigma', 'strides', 'force_stride'))
-def hierarchical_plan(pm, params, critic_params, obs, goal, rng, *, pc, sigma, strides, force_stride=None):
+def hierarchical_plan(pm, params, critic_params, obs, goal, rng, *, pc, sigma, strides, force_stride=None, warm=None):
     """obs, goal [B, obs] normalized -> (dense Plan at stride 1, coarse Plan, coarse stride [B], subgoal [B, obs]).
-    `force_stride` fixes the coarse stride instead of choosing it from the critic's distance."""
+    `force_stride` fixes the coarse stride instead of choosing it from the critic's distance. `warm`: the
+    previous decision's (coarse eps, dense eps), each [B, H, D], as candidate 0 of each level."""
     k_coarse, k_dense = jax.random.split(rng)
     dense_span = pm.horizon - 1
     distance = estimated_distance(pm, critic_params, obs, goal, max(strides))
@@ -40,9 +41,13 @@ def hierarchical_plan(pm, params, critic_params, obs, goal, rng, *, pc, sigma, s
     if force_stride is not None:
         stride = jnp.full_like(stride, force_stride)
         distance = jnp.full_like(distance, (pm.horizon - 1) * force_stride)
-    coarse = plan(pm, params, critic_params, obs, goal, stride, k_coarse, pc=pc, sigma=sigma)
     # The keyframe about one dense window ahead: index ceil((H - 1) / k), at most the last one.
     j = jnp.minimum(jnp.ceil(dense_span / stride).astype(jnp.int32), pm.horizon - 1)
+    value_at = j if pc.coarse_value == 'subgoal' else None
+    warm_coarse, warm_dense = (None, None) if warm is None else warm
+    coarse = plan(
+        pm, params, critic_params, obs, goal, stride, k_coarse, pc=pc, sigma=sigma, value_at=value_at, warm=warm_coarse
+    )
     subgoal = coarse.states[jnp.arange(obs.shape[0]), j]
     near = (stride <= 1) | (distance <= dense_span)
     subgoal = jnp.where(near[:, None], goal, subgoal)
@@ -57,5 +62,6 @@ def hierarchical_plan(pm, params, critic_params, obs, goal, rng, *, pc, sigma, s
         pc=pc,
         sigma=sigma,
         with_hierarchy=False,
+        warm=warm_dense,
     )
     return dense, coarse, stride, subgoal

@@ -14,21 +14,13 @@ import numpy as np
 
 from mcplanner.gctm.parametrization import G_from_g, preconditioning
 from mcplanner.gctm.prior import linear_prior
+from mcplanner.networks.embeddings import position_features
 from mcplanner.networks.unet import TemporalUNet
 
 
 def condition(start, goal, stride):
     """c = (s_start, s_goal, temporal resolution): [B, 2 obs_dim + 1]; stride enters as log2(stride) / 5."""
     return jnp.concatenate([start, goal, (jnp.log2(stride.astype(jnp.float32)) / 5.0)[:, None]], axis=-1)
-
-
-def position_features(xy, n_freq):
-    """sin and cos of the first two state dims (a maze's xy, normalized) at frequencies pi * 2^k, k < n_freq:
-    [..., 2] -> [..., 4 n_freq]. A small conv net turns raw coordinates into a wall map slowly; these make
-    "which cell is this keyframe in" a linear read-out (docs/CONFIGS.md)."""
-    freqs = jnp.pi * 2.0 ** jnp.arange(n_freq, dtype=jnp.float32)
-    angles = xy[..., None] * freqs
-    return jnp.concatenate([jnp.sin(angles), jnp.cos(angles)], axis=-1).reshape(*xy.shape[:-1], -1)
 
 
 def uniform_stats(strides, dim, var0=1.0, var1=0.9, cov01=0.8):

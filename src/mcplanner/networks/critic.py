@@ -5,15 +5,21 @@ from collections.abc import Sequence
 import flax.linen as nn
 import jax.numpy as jnp
 
+from mcplanner.networks.embeddings import position_features
+
 
 class GoalValue(nn.Module):
     """(obs [B, d], goal [B, d]) -> value [B] (~ minus the discounted steps to the goal)."""
 
     hidden: Sequence[int] = (256, 256)
+    position_freqs: int = 0  # > 0: also Fourier features of obs's and goal's xy (networks/embeddings.py)
 
     @nn.compact
     def __call__(self, obs, goal):
         h = jnp.concatenate([obs, goal], axis=-1)
+        if self.position_freqs:
+            xy = jnp.concatenate([obs[..., :2], goal[..., :2]], axis=-1)
+            h = jnp.concatenate([h, position_features(xy, self.position_freqs)], axis=-1)
         for width in self.hidden:
             h = nn.gelu(nn.LayerNorm()(nn.Dense(width)(h)))
         return nn.Dense(1)(h)[..., 0]

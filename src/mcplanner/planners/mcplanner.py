@@ -8,8 +8,11 @@ For B queries (start, goal, stride) and N latent codes each:
      through G(G(x1, 1, t_{K-1}), t_{K-1}, 0), so candidates are scored with those two calls, and the whole
      hierarchy (all coarse and fine queries) is computed once, for the chosen candidate: the same plans, at a
      fraction of the cost.
-  4. Score s_n = ||s_T - s_goal||^2 - beta * v_n, with v_n the critic's feasibility of the plan's consecutive
-     keyframes (mean of V(tau_j, tau_{j+1}), about -stride where a step is feasible, far lower through a wall).
+  4. Score s_n = ||s_T - s_goal||^2 - beta * v_n, with v_n the critic's value of the plan: by default the
+     feasibility of its consecutive keyframes (mean of V(tau_j, tau_{j+1}), about -stride where a step is
+     feasible, far lower through a wall); given `value_at` = j, the value of passing through keyframe j,
+     V(start, tau_j) + V(tau_j, goal) (minus the estimated steps of start -> tau_j -> goal), which ranks the
+     subgoal that the hierarchy will actually use.
   5. The top m are refined by r gradient steps on eps through G (jax.grad of the terminal error), rescored
      (a refined candidate is kept where it scores better than its original), and the best of all N is returned.
 Everything here works in normalized coordinates.
@@ -35,6 +38,7 @@ class Plan:
     terminal_error: jnp.ndarray  # [B]
     value: jnp.ndarray  # [B] the critic term v_n
     candidate_scores: jnp.ndarray  # [B, N] scores of all candidates after refinement
+    eps: jnp.ndarray  # [B, H, D] the chosen candidate's latent (after refinement), for warm starts
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,28 +97,47 @@ def critic_feasibility(pm, critic_params, states):
     return pm.critic_net.apply(critic_params, a, b).reshape(states.shape[0], -1).mean(-1)
 
 
-def _score(pm, critic_params, plans, goal, beta):
+def critic_via_keyframe(pm, critic_params, states, start, goal, index):
+    """V(start, tau_j) + V(tau_j, goal) for keyframe j = index [M] of plans [M, H, obs] (0 without a critic)."""
+    if pm.critic_net is None:
+        return jnp.zeros(states.shape[0])
+    key = states[jnp.arange(states.shape[0]), index]
+    return pm.critic_net.apply(critic_params, start, key) + pm.critic_net.apply(critic_params, key, goal)
+
+
+def _score(pm, critic_params, plans, start, goal, beta, value_at):
     states = plans[..., : pm.obs_dim]
     err = jnp.sum((states[:, -1] - goal) ** 2, axis=-1)
-    value = critic_feasibility(pm, critic_params, states)
+    if value_at is None:
+        value = critic_feasibility(pm, critic_params, states)
+    else:
+        value = critic_via_keyframe(pm, critic_params, states, start, goal, value_at)
     return err - beta * value, err, value
 
 
 @functools.partial(jax.jit, static_argnames=('pm', 'pc', 'sigma', 'with_hierarchy'))
-def plan(pm, params, critic_params, start, goal, stride, rng, *, pc, sigma, with_hierarchy=True):
+def plan(
+    pm, params, critic_params, start, goal, stride, rng, *, pc, sigma, with_hierarchy=True, value_at=None, warm=None
+):
     """Batched planning: start, goal [B, obs] (normalized), stride [B] int -> Plan. `pc`: PlannerConfig.
-    Without `with_hierarchy`, coarse_states are left as zeros (the dense level of control needs no pictures)."""
+    Without `with_hierarchy`, coarse_states are left as zeros (the dense level of control needs no pictures).
+    `value_at` [B] int: score the critic's value through that keyframe instead of the hops' feasibility.
+    `warm` [B, H, D]: a latent that replaces candidate 0 (the previous decision's, so that replanning can keep
+    a plan that still scores best instead of redrawing it)."""
     b, n = start.shape[0], pc.num_candidates
     d = pm.obs_dim + pm.act_dim
     coarse = jnp.asarray(pc.coarse_times, jnp.float32)
     base = linear_prior(start, goal, pm.horizon, pm.act_dim)  # [B, H, D]
     cond = condition(start, goal, stride)
     eps = sigma * jax.random.normal(rng, (b, n, pm.horizon, d))
+    if warm is not None:
+        eps = eps.at[:, 0].set(warm)
     base_n = jnp.repeat(base, n, axis=0)
     cond_n = jnp.repeat(cond, n, axis=0)
-    goal_n = jnp.repeat(goal, n, axis=0)
+    goal_n, start_n = jnp.repeat(goal, n, axis=0), jnp.repeat(start, n, axis=0)
+    at_n = None if value_at is None else jnp.repeat(value_at, n, axis=0)
     plans = final_plan(pm, params, base_n + eps.reshape(b * n, pm.horizon, d), cond_n, coarse)
-    score, err, value = (a.reshape(b, n) for a in _score(pm, critic_params, plans, goal_n, pc.beta))
+    score, err, value = (a.reshape(b, n) for a in _score(pm, critic_params, plans, start_n, goal_n, pc.beta, at_n))
     plans = plans.reshape(b, n, pm.horizon, d)
 
     m = min(pc.top_m, n)
@@ -122,7 +145,8 @@ def plan(pm, params, critic_params, start, goal, stride, rng, *, pc, sigma, with
         _, top = jax.lax.top_k(-score, m)  # [B, m]
         eps_top = jnp.take_along_axis(eps, top[:, :, None, None], axis=1)
         base_m, cond_m = jnp.repeat(base, m, axis=0), jnp.repeat(cond, m, axis=0)
-        goal_m = jnp.repeat(goal, m, axis=0)
+        goal_m, start_m = jnp.repeat(goal, m, axis=0), jnp.repeat(start, m, axis=0)
+        at_m = None if value_at is None else jnp.repeat(value_at, m, axis=0)
 
         def terminal_error(e):  # Alg. 2 line 23: ||s_T(tau(eps)) - s_goal||^2, through G
             p = final_plan(pm, params, base_m + e.reshape(b * m, *e.shape[2:]), cond_m, coarse)
@@ -131,7 +155,9 @@ def plan(pm, params, critic_params, start, goal, stride, rng, *, pc, sigma, with
         for _ in range(pc.refine_steps):
             eps_top = eps_top - pc.refine_lr * jax.grad(terminal_error)(eps_top)
         ref_plans = final_plan(pm, params, base_m + eps_top.reshape(b * m, pm.horizon, d), cond_m, coarse)
-        r_score, r_err, r_value = (a.reshape(b, m) for a in _score(pm, critic_params, ref_plans, goal_m, pc.beta))
+        r_score, r_err, r_value = (
+            a.reshape(b, m) for a in _score(pm, critic_params, ref_plans, start_m, goal_m, pc.beta, at_m)
+        )
         # A refined candidate replaces its original only where it scores better: a too-large step never hurts.
         better = r_score < jnp.take_along_axis(score, top, axis=1)  # [B, m]
         rows = jnp.arange(b)[:, None]
@@ -160,6 +186,7 @@ def plan(pm, params, critic_params, start, goal, stride, rng, *, pc, sigma, with
         terminal_error=err[rows, best],
         value=value[rows, best],
         candidate_scores=score,
+        eps=eps[rows, best],
     )
 
 

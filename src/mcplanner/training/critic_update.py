@@ -18,7 +18,7 @@ class CriticState:
 
 
 def create(rng, obs_dim, critic_config):
-    net = GoalValue(hidden=tuple(critic_config.hidden))
+    net = GoalValue(hidden=tuple(critic_config.hidden), position_freqs=int(critic_config.position_freqs))
     params = net.init(rng, jnp.zeros((1, obs_dim)), jnp.zeros((1, obs_dim)))
     tx = optax.adam(critic_config.lr)
     return CriticState(params, params, tx.init(params), net, tx)
