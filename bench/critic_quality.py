@@ -13,6 +13,7 @@ the critic alone could steer around the walls.
 """
 
 import argparse
+import sys
 
 import jax.numpy as jnp
 import numpy as np
@@ -114,6 +115,7 @@ def main():
             geo, lambda a, b: np.linalg.norm(a - b, axis=-1), si[:pairs], gi[:pairs]
         ),
         'hardware': hardware.describe(),
+        'command': 'python bench/critic_quality.py ' + ' '.join(sys.argv[1:]),
     }
     for k, v in out.items():
         print(f'{k}: {v:.3f}' if isinstance(v, float) else f'{k}: {v}')

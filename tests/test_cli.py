@@ -100,3 +100,18 @@ def test_end_to_end_tiny(tmp_path, data_dir, monkeypatch, capsys):
         'eval_minutes',
     ):
         assert key in row
+
+
+def test_main_job_runs_with_the_critic_phase(tmp_path, data_dir, capsys):
+    """`mcplanner run`: data (kept: present) -> critic phase -> GCTM -> eval (5 tasks) -> table."""
+    workdir = str(tmp_path / 'main')
+    args = ['run', '--config', 'tiny', '--dataset-dir', data_dir, '--workdir', workdir, '--eval-episodes', '1']
+    assert main([*args, '--set', 'critic.steps=8', '--set', 'critic.batch_size=16', '--no-progress']) == 0
+    out = capsys.readouterr().out
+    assert 'exists' in out or 'kept' in out, out
+    assert os.path.isdir(os.path.join(workdir, 'critic')) and os.path.exists(
+        os.path.join(workdir, 'critic_metrics.csv')
+    )
+    r = json.load(open(os.path.join(workdir, 'eval', 'results.json')))
+    assert set(r['per_task_success']) == {f'task{k}' for k in range(1, 6)} and r['episodes_per_task'] == 1
+    assert '| pointmaze | medium-navigate-v0 |' in out

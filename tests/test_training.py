@@ -229,3 +229,15 @@ def test_critic_only_needs_its_own_phase(tmp_path, data_dir, tiny_config):
 
     with pytest.raises(UserError, match='critic.steps'):
         loop.train(tiny_config, 'pointmaze-medium-navigate-v0', str(tmp_path), data_dir, critic_only=True)
+
+
+def test_critic_phase_refuses_a_different_architecture(tmp_path, data_dir, tiny_config):
+    from mcplanner.errors import UserError
+
+    config = configs.apply_overrides(tiny_config, {'critic.steps': 4, 'critic.batch_size': 16})
+    loop.train(config, 'pointmaze-medium-navigate-v0', str(tmp_path), data_dir, show_progress=False, critic_only=True)
+    other = configs.apply_overrides(config, {'critic.steps': 8, 'critic.position_freqs': 2})
+    with pytest.raises(UserError, match='position_freqs'):
+        loop.train(
+            other, 'pointmaze-medium-navigate-v0', str(tmp_path), data_dir, show_progress=False, critic_only=True
+        )

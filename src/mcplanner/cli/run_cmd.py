@@ -26,7 +26,13 @@ def add_parser(sub):
     add_config_args(p)
     p.add_argument('--workdir', default=None, help='default: runs/DATASET/CONFIG-seed0')
     p.add_argument('--dataset-dir', default=None)
-    p.add_argument('--eval-episodes', type=int, default=None, help='episodes per task (default: 50)')
+    p.add_argument(
+        '--eval-episodes',
+        type=int,
+        default=10,
+        help='episodes per task (default: 10, so that the whole job fits in ~30 minutes on 2 CPU cores; '
+        "OGBench's protocol is 50, as `mcplanner eval` does by default)",
+    )
     p.add_argument('--no-progress', action='store_true')
     p.set_defaults(func=run)
 
@@ -43,7 +49,7 @@ def run(args):
     print(f'[2/3] train: {config.name} config, {config.train.steps} steps -> {workdir}')
     has_ckpt = os.path.isdir(os.path.join(workdir, 'checkpoints')) and os.listdir(os.path.join(workdir, 'checkpoints'))
     train(config, args.dataset, workdir, args.dataset_dir, resume=bool(has_ckpt), show_progress=progress)
-    episodes = args.eval_episodes or config.eval.episodes_per_task
+    episodes = args.eval_episodes
     print(f'[3/3] eval: tasks {list(config.eval.tasks)}, {episodes} episodes each')
     out = os.path.join(workdir, 'eval')
     summary = evaluate_runs(

@@ -76,7 +76,7 @@ class PlannerConfig:
     coarse_value: str = 'hops'  # the coarse plan's critic value: 'hops' (feasibility) or 'subgoal' (through it)
     coarse_times: tuple = (0.8, 0.6, 0.4, 0.2, 0.0)  # K = 5 coarse queries t_k (Eq. 16)
     fine_per_interval: int = 2  # fine times per coarse interval (Eq. 17)
-    warm_start: bool = False  # candidate 0 of each level reuses the previous decision's latent
+    warm_start: bool = True  # candidate 0 of each level reuses the previous decision's latent (not in the paper)
     replan_every: int = 8  # environment steps between replanning calls (a dense plan spans H - 1 = 31)
 
 

@@ -28,6 +28,14 @@ def critic_dir(workdir):
     return os.path.join(workdir, 'critic')
 
 
+def _saved_config(mngr):
+    """The CriticConfig a critic checkpoint was trained with (keys of older versions dropped)."""
+    from mcplanner import configs
+
+    record, _ = checkpoint.restore_record(mngr)
+    return configs.from_dict({'critic': record['critic_config']}).critic
+
+
 def _stacked_batches(goals, seed, first_step, count, batch_size):
     """[count, B, ...] goal batches; batch k is drawn from the RNG of (seed, first_step + k), as the GCTM loop's."""
     parts = [vars(goals.sample(np.random.default_rng([seed, first_step + k, 7]), batch_size)) for k in range(count)]
@@ -53,12 +61,13 @@ def train_critic(config, observations, terminals, normalizer, workdir, show_prog
     state = critic_update.create(jax.random.PRNGKey(seed + 1), observations.shape[1], cc)
     start = 0
     if mngr.latest_step() is not None:
-        saved, _ = checkpoint.restore_record(mngr)
-        if saved['critic_config']['hidden'] != list(cc.hidden):
-            raise UserError(
-                f'{critic_dir(workdir)} holds a critic with hidden {saved["critic_config"]["hidden"]}, the config '
-                f'asks for {list(cc.hidden)}; delete that folder to retrain it'
-            )
+        saved = _saved_config(mngr)
+        for key in ('hidden', 'position_freqs'):
+            if getattr(saved, key) != getattr(cc, key):
+                raise UserError(
+                    f'{critic_dir(workdir)} holds a critic with {key} {getattr(saved, key)}, the config asks for '
+                    f'{getattr(cc, key)}; delete that folder to retrain it, or pass --set critic.{key}=...'
+                )
         state, _, start = checkpoint.restore(mngr, state)
     if start >= cc.steps:
         return {'critic_steps': int(start), 'critic_minutes_this_call': 0.0}
@@ -100,9 +109,6 @@ def load_critic(workdir, normalizer):
     saved = Normalizer.from_dict(record['normalizer'])
     if not np.allclose(saved.obs_mean, normalizer.obs_mean) or not np.allclose(saved.obs_std, normalizer.obs_std):
         raise UserError(f'{critic_dir(workdir)} was trained with another normalizer than the run; retrain it')
-    from mcplanner import configs
-
-    cc = configs.apply_overrides(configs.Config(), {f'critic.{k}': v for k, v in record['critic_config'].items()})
-    like = critic_update.create(jax.random.PRNGKey(0), len(saved.obs_mean), cc.critic)
+    like = critic_update.create(jax.random.PRNGKey(0), len(saved.obs_mean), _saved_config(mngr))
     state, _, _ = checkpoint.restore(mngr, like)
     return state.net, state.params
