@@ -89,14 +89,13 @@ def main():
         obs[:, :2] = xy
         return jnp.asarray(tm.normalizer.norm_obs(obs))
 
-    value = tm.critic_net.apply(tm.critic_params, lift(s_xy), lift(g_xy))
-    d = np.asarray(steps_to_goal(value, tm.config.critic.discount), np.float64)
     far = bfs >= 3
 
     def critic_distance(a, b):
         v = tm.critic_net.apply(tm.critic_params, lift(a), lift(b))
-        return np.asarray(steps_to_goal(v, tm.config.critic.discount))
+        return np.asarray(steps_to_goal(v, tm.config.critic.discount), np.float64)
 
+    d = critic_distance(s_xy, g_xy)
     pairs = min(args.pairs, 1000)
     out = {
         'checkpoint': args.checkpoint,
