@@ -8,6 +8,7 @@ the 100-step Euler sampler drawing the same N candidates. All timed round-robin 
 """
 
 import argparse
+import dataclasses
 import sys
 import time
 
@@ -22,6 +23,7 @@ from mcplanner.gctm.prior import linear_prior
 from mcplanner.planners.baselines.flow_matching import euler_sample
 from mcplanner.planners.mcplanner import PlannerModel, plan
 from mcplanner.storage import write_json
+from mcplanner.training import critic_update
 from mcplanner.training.components import init_state
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
@@ -35,8 +37,10 @@ def bench(name, batch, sampler_steps):
     pc = config.planner
     gctm = make_gctm(config.model, OBS, OBS + ACT, uniform_stats(config.model.strides, OBS + ACT))
     state, _ = init_state(config, gctm, OBS, ACT)
-    pm = PlannerModel(gctm, state.critic.net, OBS, ACT, config.model.horizon, config.critic.discount)
-    cp = state.critic.params
+    # The critic trains in its own phase with critic.steps > 0; same network either way.
+    critic = state.critic or critic_update.create(jax.random.PRNGKey(1), OBS, config.critic)
+    pm = PlannerModel(gctm, critic.net, OBS, ACT, config.model.horizon, config.critic.discount)
+    cp = critic.params
     sigma = config.model.prior_sigma
     strides = tuple(config.model.strides)
     key = jax.random.PRNGKey(0)
@@ -52,6 +56,11 @@ def bench(name, batch, sampler_steps):
         stride = jnp.full((b,), 4, jnp.int32)
         fns[f'mcplanner_b{b}'] = lambda s=s, g=g, st=stride: (
             plan(pm, state.ema_params, cp, s, g, st, key, pc=pc, sigma=sigma).actions
+        )
+        # Candidates scored by the one-call jump G(x1, 1, 0) (planner.endpoint = 'jump').
+        pj = dataclasses.replace(pc, endpoint='jump')
+        fns[f'jump_b{b}'] = lambda s=s, g=g, st=stride, pj=pj: (
+            plan(pm, state.ema_params, cp, s, g, st, key, pc=pj, sigma=sigma).actions
         )
         # The plan alone, without decoding the winner's coarse subgoals (what the dense level of control calls).
         fns[f'plan_only_b{b}'] = lambda s=s, g=g, st=stride: (
@@ -76,8 +85,11 @@ def bench(name, batch, sampler_steps):
         'latency_ms_single_query': ms['mcplanner_b1'],
         'latency_ms_decision_single_query': ms['decision_b1'],
         'latency_ms_plan_only_single_query': ms['plan_only_b1'],
+        'latency_ms_jump_single_query': ms['jump_b1'],
+        'endpoint': pc.endpoint,
         f'latency_ms_{sampler_steps}_step_sampler': ms[f'sampler{sampler_steps}_b1'],
         'speedup_vs_sampler': ms[f'sampler{sampler_steps}_b1'] / ms['mcplanner_b1'],
+        'speedup_jump_vs_sampler': ms[f'sampler{sampler_steps}_b1'] / ms['jump_b1'],
         'batch': batch,
         'per_query_ms_batched': ms[f'mcplanner_b{batch}'] / batch,
     }
@@ -96,7 +108,8 @@ def main():
         print(
             f'{r["config"]:6s} MCPlanner call {r["latency_ms_single_query"]:7.2f} ms (1 query), '
             f'{r["per_query_ms_batched"]:6.2f} ms/query batched x{r["batch"]}; without subgoal decoding '
-            f'{r["latency_ms_plan_only_single_query"]:7.2f} ms; two-level decision '
+            f'{r["latency_ms_plan_only_single_query"]:7.2f} ms; jump-scored '
+            f'{r["latency_ms_jump_single_query"]:7.2f} ms; two-level decision '
             f'{r["latency_ms_decision_single_query"]:7.2f} ms; {args.sampler_steps}-step sampler '
             f'{r[f"latency_ms_{args.sampler_steps}_step_sampler"]:8.2f} ms -> {r["speedup_vs_sampler"]:.1f}x'
         )

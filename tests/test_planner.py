@@ -77,11 +77,12 @@ class ToyGCTM:
         return x + ((t - s)[:, None, None]) * jnp.tanh(w * x)
 
 
-def test_refinement_lowers_terminal_error():
+@pytest.mark.parametrize('endpoint', ['chain', 'jump'])
+def test_refinement_lowers_terminal_error(endpoint):
     pm = PlannerModel(gctm=ToyGCTM(), critic_net=None, obs_dim=2, act_dim=1, horizon=6, discount=0.99)
     from mcplanner.configs import PlannerConfig
 
-    base = PlannerConfig(num_candidates=8, top_m=8, refine_steps=0, refine_lr=0.1, beta=0.0)
+    base = PlannerConfig(num_candidates=8, top_m=8, refine_steps=0, refine_lr=0.1, beta=0.0, endpoint=endpoint)
     start = jnp.zeros((4, 2))
     goal = jnp.asarray(np.random.default_rng(0).normal(size=(4, 2)), jnp.float32)
     params = {'w': jnp.float32(0.8)}
@@ -149,7 +150,8 @@ def test_value_through_keyframe_scores_the_subgoal():
     np.testing.assert_allclose(p.score, p.candidate_scores.min(1), rtol=1e-6)
 
 
-def test_warm_start_latent_is_candidate_zero():
+@pytest.mark.parametrize('endpoint', ['chain', 'jump'])
+def test_warm_start_latent_is_candidate_zero(endpoint):
     from mcplanner.configs import PlannerConfig
     from mcplanner.gctm.model import condition
     from mcplanner.gctm.prior import linear_prior
@@ -159,13 +161,34 @@ def test_warm_start_latent_is_candidate_zero():
     start, goal = jnp.zeros((2, 2)), jnp.ones((2, 2))
     stride = jnp.ones(2, jnp.int32)
     warm = jnp.asarray(np.random.default_rng(2).normal(size=(2, 6, 3)), jnp.float32)
-    one = PlannerConfig(num_candidates=1, top_m=1, refine_steps=0, beta=0.0)
+    one = PlannerConfig(num_candidates=1, top_m=1, refine_steps=0, beta=0.0, endpoint=endpoint)
     p = plan(pm, params, None, start, goal, stride, jax.random.PRNGKey(0), pc=one, sigma=0.3, warm=warm)
     np.testing.assert_allclose(p.eps, warm)
     x1 = linear_prior(start, goal, 6, 1) + warm
-    expect = final_plan(pm, params, x1, condition(start, goal, stride), jnp.asarray(one.coarse_times))
+    expect = final_plan(pm, params, x1, condition(start, goal, stride), jnp.asarray(one.coarse_times), endpoint)
     np.testing.assert_allclose(p.states, expect[..., :2], rtol=1e-5, atol=1e-6)
     # With more candidates, the returned latent is the winner's: candidate 0 wins where its score is lowest.
     many = dataclasses.replace(one, num_candidates=6)
     q = plan(pm, params, None, start, goal, stride, jax.random.PRNGKey(0), pc=many, sigma=0.3, warm=p.eps)
     assert (np.asarray(q.score) <= np.asarray(p.score) + 1e-6).all()
+
+
+def test_jump_endpoint_is_the_one_call_plan():
+    pm = PlannerModel(gctm=ToyGCTM(), critic_net=None, obs_dim=2, act_dim=1, horizon=6, discount=0.99)
+    params = {'w': jnp.float32(0.8)}
+    x1 = jnp.asarray(np.random.default_rng(4).normal(size=(2, 6, 3)), jnp.float32)
+    cond = jnp.zeros((2, 5))
+    coarse = jnp.asarray((0.8, 0.6, 0.4, 0.2, 0.0))
+    jump = final_plan(pm, params, x1, cond, coarse, 'jump')
+    np.testing.assert_allclose(jump, ToyGCTM().G(params, x1, jnp.ones(2), jnp.zeros(2), cond), rtol=1e-6)
+    # The toy map is not consistent, so the chain's endpoint differs: the switch really changes what is scored.
+    chain = final_plan(pm, params, x1, cond, coarse, 'chain')
+    assert np.abs(np.asarray(chain) - np.asarray(jump)).max() > 1e-2
+
+
+def test_unknown_endpoint_is_refused():
+    from mcplanner import configs
+    from mcplanner.errors import UserError
+
+    with pytest.raises(UserError, match='planner.endpoint is one of chain, jump'):
+        configs.load('cpu', {'planner.endpoint': 'direct'})

@@ -78,7 +78,7 @@ def run(args):
     pm = planner_model(trained)
     norm = trained.normalizer
     pc = trained.config.planner
-    strides = tuple(trained.config.model.strides)
+    strides = tuple(trained.strides)
     if args.stride is not None and args.stride not in strides:
         raise UserError(f'--stride {args.stride}: this run was trained on strides {list(strides)}')
     s, g = norm.norm_obs(start[None]), norm.norm_obs(goal[None])

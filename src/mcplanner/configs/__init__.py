@@ -75,8 +75,11 @@ class PlannerConfig:
     beta: float = 0.1  # weight of the critic's value in the score
     coarse_value: str = 'hops'  # the coarse plan's critic value: 'hops' (feasibility) or 'subgoal' (through it)
     coarse_times: tuple = (0.8, 0.6, 0.4, 0.2, 0.0)  # K = 5 coarse queries t_k (Eq. 16)
+    endpoint: str = 'chain'  # the scored plan: 'chain' (Alg. 2's last interval) or 'jump' (G(x1, 1, 0), one call)
     fine_per_interval: int = 2  # fine times per coarse interval (Eq. 17)
     warm_start: bool = True  # candidate 0 of each level reuses the previous decision's latent (not in the paper)
+    waypoints: int = 0  # W dataset states the critic may route the coarse level through (0: off; control/waypoints)
+    waypoint_reach: int = 0  # steps beyond which the coarse level goes to a waypoint (0: the largest stride's span)
     replan_every: int = 8  # environment steps between replanning calls (a dense plan spans H - 1 = 31)
 
 
@@ -103,7 +106,7 @@ class Config:
 NAMED = ('paper', 'cpu', 'tiny')
 
 
-CHOICES = {'planner.coarse_value': ('hops', 'subgoal')}
+CHOICES = {'planner.coarse_value': ('hops', 'subgoal'), 'planner.endpoint': ('chain', 'jump')}
 
 
 def _coerce(current, value, key):

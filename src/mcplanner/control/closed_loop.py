@@ -34,8 +34,10 @@ def _padded_rows(active_rows, total):
     return np.concatenate([active_rows, np.full(size - len(active_rows), active_rows[0])])
 
 
-def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, show_progress=True):
+def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, show_progress=True, waypoints=None):
+    """`waypoints` [W, obs] raw units (control/waypoints.py), or None."""
     norm = trained.normalizer
+    waypoints_n = None if waypoints is None else norm.norm_obs(np.asarray(waypoints, np.float32))
     obs, goals = [], []
     for env, kw in zip(envs, reset_kwargs, strict=True):
         ob, info = env.reset(**kw)
@@ -74,6 +76,7 @@ def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, s
                 sigma=sigma,
                 strides=tuple(strides),
                 warm=None if warm is None else (warm[0][rows], warm[1][rows]),
+                waypoints=waypoints_n,
             )
             if pc.warm_start:
                 if warm is None:

@@ -4,6 +4,7 @@ The critic's value V(s, g) gives an estimate d of the steps to the goal. The coa
 smallest trained stride k whose window spans d ((H - 1) k >= d), so the plan's duration matches the distance;
 its keyframe about one dense window ahead becomes the subgoal. The dense level plans at stride 1 from the current
 state to that subgoal (or straight to the goal when it is within one dense window); its actions are executed.
+Goals beyond one coarse window go through a waypoint first (control/waypoints.py), when the planner has them.
 """
 
 import functools
@@ -11,6 +12,7 @@ import functools
 import jax
 import jax.numpy as jnp
 
+from mcplanner.control import waypoints as waypoint_lib
 from mcplanner.planners.mcplanner import plan
 from mcplanner.training.critic_update import steps_to_goal
 
@@ -29,14 +31,26 @@ def estimated_distance(pm, critic_params, obs, goal, fallback_stride):
     return steps_to_goal(pm.critic_net.apply(critic_params, obs, goal), pm.discount)
 
 
+def reach_of(pc, strides, horizon):
+    """Steps beyond which the coarse level plans to a waypoint: planner.waypoint_reach, or one coarse window."""
+    return int(pc.waypoint_reach) or (horizon - 1) * max(strides)
+
+
 @functools.partial(jax.jit, static_argnames=('pm', 'pc', 'sigma', 'strides', 'force_stride'))
-def hierarchical_plan(pm, params, critic_params, obs, goal, rng, *, pc, sigma, strides, force_stride=None, warm=None):
+def hierarchical_plan(
+    pm, params, critic_params, obs, goal, rng, *, pc, sigma, strides, force_stride=None, warm=None, waypoints=None
+):
     """obs, goal [B, obs] normalized -> (dense Plan at stride 1, coarse Plan, coarse stride [B], subgoal [B, obs]).
     `force_stride` fixes the coarse stride instead of choosing it from the critic's distance. `warm`: the
-    previous decision's (coarse eps, dense eps), each [B, H, D], as candidate 0 of each level."""
+    previous decision's (coarse eps, dense eps), each [B, H, D], as candidate 0 of each level. `waypoints`
+    [W, obs] (normalized): a goal beyond reach_of(...) steps is replaced, for the coarse level, by the waypoint
+    the critic picks (control/waypoints.py)."""
     k_coarse, k_dense = jax.random.split(rng)
     dense_span = pm.horizon - 1
-    distance = estimated_distance(pm, critic_params, obs, goal, max(strides))
+    if waypoints is not None and pm.critic_net is not None:
+        goal, distance = waypoint_lib.choose(pm, critic_params, obs, goal, waypoints, reach_of(pc, strides, pm.horizon))
+    else:
+        distance = estimated_distance(pm, critic_params, obs, goal, max(strides))
     stride = choose_stride(distance, strides, pm.horizon)
     if force_stride is not None:
         stride = jnp.full_like(stride, force_stride)

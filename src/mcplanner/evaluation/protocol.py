@@ -8,6 +8,7 @@ import jax
 import numpy as np
 
 from mcplanner.control.closed_loop import run_episodes
+from mcplanner.data import waypoints
 from mcplanner.data.registry import get_spec
 from mcplanner.planners.mcplanner import planner_model
 
@@ -34,9 +35,19 @@ def evaluate(trained, tasks, episodes_per_task, seed, planner_config=None, show_
     np.random.seed(seed)  # the maze env draws its start/goal noise from numpy's global RNG
     t0 = time.time()
     pm = planner_model(trained)
-    strides = tuple(trained.config.model.strides)
+    strides = tuple(trained.strides)
+    points = waypoints.ensure(trained.workdir, trained.dataset, pc.waypoints) if pc.waypoints > 0 else None
     log = run_episodes(
-        envs, resets, trained, pm, pc, strides, jax.random.PRNGKey(seed), spec.eval_max_steps, show_progress
+        envs,
+        resets,
+        trained,
+        pm,
+        pc,
+        strides,
+        jax.random.PRNGKey(seed),
+        spec.eval_max_steps,
+        show_progress,
+        waypoints=points,
     )
     for env in envs:
         env.close()

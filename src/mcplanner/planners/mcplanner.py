@@ -7,7 +7,7 @@ For B queries (start, goal, stride) and N latent codes each:
      The chain's last interval ends at t = 0: that endpoint is the candidate's plan tau_n. It depends on x1 only
      through G(G(x1, 1, t_{K-1}), t_{K-1}, 0), so candidates are scored with those two calls, and the whole
      hierarchy (all coarse and fine queries) is computed once, for the chosen candidate: the same plans, at a
-     fraction of the cost.
+     fraction of the cost. planner.endpoint = 'jump' scores G(x1, 1, 0) instead, one call (see final_plan).
   4. Score s_n = ||s_T - s_goal||^2 - beta * v_n, with v_n the critic's value of the plan: by default the
      feasibility of its consecutive keyframes (mean of V(tau_j, tau_{j+1}), about -stride where a step is
      feasible, far lower through a wall); given `value_at` = j, the value of passing through keyframe j,
@@ -80,9 +80,13 @@ def synthesize(pm, params, x1, cond, coarse, per_interval):
     return fine[:, -1, -1], xk
 
 
-def final_plan(pm, params, x1, cond, coarse):
-    """The plan as a function of x1 alone (for refinement gradients): G(G(x1, 1, t_{K-1}), t_{K-1}, 0)."""
+def final_plan(pm, params, x1, cond, coarse, endpoint='chain'):
+    """The plan as a function of x1 alone (for refinement gradients). 'chain': G(G(x1, 1, t_{K-1}), t_{K-1}, 0),
+    the last interval of Alg. 2's chain; 'jump': G(x1, 1, 0), the same point for a consistent model (G's
+    defining property) at half the sequential network evaluations."""
     m = x1.shape[0]
+    if endpoint == 'jump':
+        return pm.gctm.G(params, x1, jnp.ones((m,)), jnp.zeros((m,)), cond)
     t_prev = jnp.full((m,), coarse[-2]) if coarse.shape[0] > 1 else jnp.ones((m,))
     x_prev = pm.gctm.G(params, x1, jnp.ones((m,)), t_prev, cond)
     return pm.gctm.G(params, x_prev, t_prev, jnp.full((m,), coarse[-1]), cond)
@@ -136,7 +140,7 @@ def plan(
     cond_n = jnp.repeat(cond, n, axis=0)
     goal_n, start_n = jnp.repeat(goal, n, axis=0), jnp.repeat(start, n, axis=0)
     at_n = None if value_at is None else jnp.repeat(value_at, n, axis=0)
-    plans = final_plan(pm, params, base_n + eps.reshape(b * n, pm.horizon, d), cond_n, coarse)
+    plans = final_plan(pm, params, base_n + eps.reshape(b * n, pm.horizon, d), cond_n, coarse, pc.endpoint)
     score, err, value = (a.reshape(b, n) for a in _score(pm, critic_params, plans, start_n, goal_n, pc.beta, at_n))
     plans = plans.reshape(b, n, pm.horizon, d)
 
@@ -149,12 +153,12 @@ def plan(
         at_m = None if value_at is None else jnp.repeat(value_at, m, axis=0)
 
         def terminal_error(e):  # Alg. 2 line 23: ||s_T(tau(eps)) - s_goal||^2, through G
-            p = final_plan(pm, params, base_m + e.reshape(b * m, *e.shape[2:]), cond_m, coarse)
+            p = final_plan(pm, params, base_m + e.reshape(b * m, *e.shape[2:]), cond_m, coarse, pc.endpoint)
             return jnp.sum((p[:, -1, : pm.obs_dim] - goal_m) ** 2)
 
         for _ in range(pc.refine_steps):
             eps_top = eps_top - pc.refine_lr * jax.grad(terminal_error)(eps_top)
-        ref_plans = final_plan(pm, params, base_m + eps_top.reshape(b * m, pm.horizon, d), cond_m, coarse)
+        ref_plans = final_plan(pm, params, base_m + eps_top.reshape(b * m, pm.horizon, d), cond_m, coarse, pc.endpoint)
         r_score, r_err, r_value = (
             a.reshape(b, m) for a in _score(pm, critic_params, ref_plans, start_m, goal_m, pc.beta, at_m)
         )

@@ -59,6 +59,8 @@ class TrainedModel:
     obs_dim: int
     act_dim: int
     step: int
+    strides: tuple = ()  # the strides it was trained on (a stitch dataset's short episodes allow fewer)
+    workdir: str = ''
 
 
 def load_trained(workdir, step=None):
@@ -94,4 +96,6 @@ def load_trained(workdir, step=None):
         obs_dim=record['obs_dim'],
         act_dim=record['act_dim'],
         step=int(step),
+        strides=tuple(int(k) for k in record.get('strides', config.model.strides)),
+        workdir=str(workdir),
     )

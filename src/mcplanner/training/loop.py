@@ -9,7 +9,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mcplanner import hardware
-from mcplanner.data import files
+from mcplanner.data import files, waypoints
 from mcplanner.data.sampler import GoalSampler, WindowSampler
 from mcplanner.errors import UserError
 from mcplanner.gctm.model import make_gctm
@@ -60,6 +60,8 @@ def train(
         config.model.strides,
     )
     normalizer = sampler.normalizer
+    if waypoints.load(workdir) is None:  # drawn once per run; planning routes far goals through them
+        waypoints.save(workdir, waypoints.draw(train_arrays['observations'], waypoints.COUNT, config.train.seed))
     try:
         val_sampler = WindowSampler(
             val_arrays['observations'],

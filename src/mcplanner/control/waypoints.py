@@ -1,0 +1,37 @@
+"""Composition beyond one window: the critic picks a dataset state as the coarse level's goal.
+
+A coarse plan spans at most (H - 1) * k_max environment steps (496 at H 32, stride 16), and a stitch dataset's
+201-step episodes train strides up to 4 only (124 steps). A goal farther than that is beyond the model's reach in
+one plan. Then the coarse level plans to a waypoint instead: among W states drawn from the training data
+(data/waypoints.py), the one closest to the goal by the critic's estimated steps among those the critic deems
+reachable within `reach` steps; if none is, the one that minimizes the estimated steps through it. The critic
+learns by TD bootstrapping, so its distances cross episode boundaries where the model's windows cannot: a chain
+of waypoints, one per decision, stitches episodes.
+"""
+
+import jax.numpy as jnp
+
+from mcplanner.training.critic_update import steps_to_goal
+
+
+def choose(pm, critic_params, obs, goal, waypoints, reach):
+    """obs, goal [B, obs], waypoints [W, obs] (normalized) -> (target [B, obs], its estimated steps [B]).
+    The goal itself where it is within `reach` steps, else the reachable waypoint nearest the goal."""
+    b, w = obs.shape[0], waypoints.shape[0]
+
+    def steps(a, c):
+        return steps_to_goal(pm.critic_net.apply(critic_params, a, c), pm.discount)
+
+    d_goal = steps(obs, goal)  # [B]
+    d_sw = steps(jnp.repeat(obs, w, axis=0), jnp.tile(waypoints, (b, 1))).reshape(b, w)
+    d_wg = steps(jnp.tile(waypoints, (b, 1)), jnp.repeat(goal, w, axis=0)).reshape(b, w)
+    reachable = d_sw <= reach
+    pick = jnp.where(
+        reachable.any(axis=1),
+        jnp.argmin(jnp.where(reachable, d_wg, jnp.inf), axis=1),
+        jnp.argmin(d_sw + d_wg, axis=1),
+    )
+    far = d_goal > reach
+    target = jnp.where(far[:, None], waypoints[pick], goal)
+    distance = jnp.where(far, d_sw[jnp.arange(b), pick], d_goal)
+    return target, distance

@@ -1,0 +1,105 @@
+"""Waypoints: the stored sample of training states, and the critic's choice of the coarse level's goal."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mcplanner.configs import PlannerConfig
+from mcplanner.control import waypoints as choice
+from mcplanner.control.hierarchy import hierarchical_plan
+from mcplanner.data import waypoints
+from mcplanner.errors import UserError
+from mcplanner.planners.mcplanner import PlannerModel
+
+GAMMA = 0.99
+STEPS_PER_UNIT = 10.0
+
+
+@dataclasses.dataclass(frozen=True)
+class StepsCritic:
+    """V(s, g) = -(1 - gamma^d) / (1 - gamma) with d = 10 ||s - g||: steps_to_goal returns d exactly."""
+
+    def apply(self, params, s, g):
+        d = STEPS_PER_UNIT * jnp.linalg.norm(s - g, axis=-1)
+        return -(1.0 - GAMMA**d) / (1.0 - GAMMA)
+
+
+@dataclasses.dataclass(frozen=True)
+class StillGCTM:
+    """G(x, t, s) = x: plans are their prior (the line) plus the latent."""
+
+    def G(self, params, x, t, s, cond):
+        return x
+
+
+PM = PlannerModel(gctm=StillGCTM(), critic_net=StepsCritic(), obs_dim=2, act_dim=1, horizon=8, discount=GAMMA)
+
+
+def test_near_goal_is_kept_far_goal_goes_to_the_reachable_waypoint_nearest_it():
+    points = jnp.array([[1.0, 0.0], [2.0, 0.0], [3.5, 0.0], [2.0, 2.0]])  # 10, 20, 35, 28 steps from the origin
+    obs = jnp.zeros((3, 2))
+    goal = jnp.array([[1.5, 0.0], [6.0, 0.0], [0.0, 6.0]])
+    target, dist = choice.choose(PM, None, obs, goal, points, reach=30.0)
+    # 15 steps: within reach, the goal itself.
+    np.testing.assert_allclose(target[0], goal[0], atol=1e-6)
+    np.testing.assert_allclose(dist[0], 15.0, rtol=1e-3)
+    # 60 steps along x: of the reachable (10, 20, 28 steps), [2, 0] is nearest the goal (40 steps).
+    np.testing.assert_allclose(target[1], [2.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(dist[1], 20.0, rtol=1e-3)
+    # 60 steps along y: [2, 2] (28 steps away, 44.7 from the goal) beats [1, 0] (60.8) and [2, 0] (63.2).
+    np.testing.assert_allclose(target[2], [2.0, 2.0], atol=1e-6)
+    np.testing.assert_allclose(dist[2], STEPS_PER_UNIT * np.sqrt(8.0), rtol=1e-3)
+
+
+def test_without_a_reachable_waypoint_the_shortest_route_through_one_wins():
+    points = jnp.array([[5.0, 0.0], [5.0, 5.0]])
+    target, dist = choice.choose(PM, None, jnp.zeros((1, 2)), jnp.array([[10.0, 0.0]]), points, reach=20.0)
+    np.testing.assert_allclose(target[0], [5.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(dist[0], 50.0, rtol=1e-3)
+
+
+def test_hierarchy_plans_to_the_waypoint():
+    pc = PlannerConfig(num_candidates=2, top_m=1, refine_steps=0, beta=0.0, waypoint_reach=30)
+    obs = jnp.zeros((2, 2))
+    goal = jnp.array([[6.0, 0.0], [0.5, 0.0]])  # 60 steps (beyond reach) and 5 steps
+    points = jnp.array([[0.2, 0.0], [9.0, 9.0]])  # 2 steps away: within one dense window of H - 1 = 7
+    dense, coarse, stride, subgoal = hierarchical_plan(
+        PM, {}, None, obs, goal, jax.random.PRNGKey(0), pc=pc, sigma=0.0, strides=(1, 4), waypoints=points
+    )
+    np.testing.assert_allclose(subgoal, [[0.2, 0.0], [0.5, 0.0]], atol=1e-6)
+    # The dense plan is the line from the state to that subgoal (StillGCTM, sigma 0).
+    np.testing.assert_allclose(dense.states[:, -1], subgoal, atol=1e-6)
+    without, *_ = hierarchical_plan(PM, {}, None, obs, goal, jax.random.PRNGKey(0), pc=pc, sigma=0.0, strides=(1, 4))
+    assert float(jnp.abs(without.states[0, -1] - jnp.array([0.2, 0.0])).max()) > 0.1
+
+
+def test_draw_save_load_and_corrupt_file(tmp_path):
+    obs = np.arange(200, dtype=np.float32).reshape(100, 2)
+    drawn = waypoints.draw(obs, 30, seed=1)
+    assert drawn.shape == (30, 2) and len({tuple(r) for r in drawn}) == 30
+    assert {tuple(r) for r in drawn} <= {tuple(r) for r in obs}
+    np.testing.assert_array_equal(drawn, waypoints.draw(obs, 30, seed=1))
+    assert waypoints.load(str(tmp_path)) is None
+    waypoints.save(str(tmp_path), drawn)
+    np.testing.assert_array_equal(waypoints.load(str(tmp_path)), drawn)
+    (tmp_path / waypoints.FILE).write_bytes(b'not an npz')
+    with pytest.raises(UserError, match='waypoints.npz is unreadable'):
+        waypoints.load(str(tmp_path))
+
+
+def test_training_saves_waypoints_and_ensure_draws_them_for_older_runs(tiny_run, data_dir, tmp_path):
+    saved = waypoints.load(tiny_run)
+    assert saved is not None and saved.shape[1] == 2
+    from mcplanner.data import files
+
+    train, _ = files.load_pair('pointmaze-medium-navigate-v0', data_dir)
+    assert {tuple(r) for r in saved[:50]} <= {tuple(r) for r in train['observations']}
+    np.testing.assert_array_equal(waypoints.ensure(tiny_run, 'pointmaze-medium-navigate-v0', 16), saved[:16])
+    old = tmp_path / 'old_run'
+    old.mkdir()
+    got = waypoints.ensure(str(old), 'pointmaze-medium-navigate-v0', 16, dataset_dir=data_dir)
+    assert got.shape == (16, 2)
+    np.testing.assert_array_equal(waypoints.load(str(old))[:16], got)
