@@ -103,3 +103,42 @@ def test_training_saves_waypoints_and_ensure_draws_them_for_older_runs(tiny_run,
     got = waypoints.ensure(str(old), 'pointmaze-medium-navigate-v0', 16, dataset_dir=data_dir)
     assert got.shape == (16, 2)
     np.testing.assert_array_equal(waypoints.load(str(old))[:16], got)
+
+
+def test_graph_distances_go_around_a_gap_without_waypoints():
+    from mcplanner.control import waypoint_graph
+
+    # A U of waypoints 1 unit (10 steps) apart: down the left side, across the bottom, up the right side. The
+    # critic (straight line) puts the two tops 20 steps apart; the graph, with hops of at most 10, goes round.
+    left = [[0.0, 2.0], [0.0, 1.0], [0.0, 0.0]]
+    right = [[1.0, 0.0], [2.0, 0.0], [2.0, 1.0], [2.0, 2.0]]
+    points = jnp.asarray(left + right)
+    paths = waypoint_graph.graph_distances(PM, None, points, edge=10.5)
+    np.testing.assert_allclose(paths[0, 6], 60.0, rtol=1e-4)  # 6 hops of 10
+    np.testing.assert_allclose(paths[6, 0], 60.0, rtol=1e-4)
+    np.testing.assert_allclose(paths[2, 4], 20.0, rtol=1e-4)
+    # To a goal beside the right top: the waypoints' graph path plus the last hop; the left top is 60 + 5 away.
+    goals = jnp.asarray([[2.0, 2.5], [50.0, 50.0]])
+    to_goal = waypoint_graph.distance_to_goals(PM, None, points, paths, goals, edge=10.5)
+    np.testing.assert_allclose(to_goal[0], [65.0, 55.0, 45.0, 35.0, 25.0, 15.0, 5.0], rtol=1e-4)
+    # No waypoint within one hop of the second goal: every waypoint ranks by 1e6 + its direct estimate.
+    direct = STEPS_PER_UNIT * np.linalg.norm(np.asarray(points) - 50.0, axis=-1)
+    np.testing.assert_allclose(to_goal[1], waypoint_graph.UNCONNECTED + direct, rtol=1e-6)
+
+
+def test_graph_routing_picks_the_waypoint_on_the_way_round():
+    from mcplanner.control import waypoint_graph
+
+    points = jnp.asarray([[0.0, 1.0], [0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 1.0], [2.0, 2.0], [0.0, 2.0]])
+    paths = waypoint_graph.graph_distances(PM, None, points, edge=10.5)
+    goal = jnp.asarray([[2.0, 2.0]])
+    obs = jnp.asarray([[0.0, 2.0]])  # the left top; the straight line to the goal is 20 steps, the way round 60
+    to_goal = waypoint_graph.distance_to_goals(PM, None, points, paths, goal, edge=10.5)
+    target, dist = choice.choose(PM, None, obs, goal, points, reach=12.0, to_goal=to_goal, edge=10.5)
+    # Beyond one hop, the graph's 60 steps (not the critic's 20) decide that the goal is far; the reachable
+    # waypoints are the left top itself (0 steps, 60 to go) and [0, 1] (10 steps, 50 to go): [0, 1] wins.
+    np.testing.assert_allclose(target[0], [0.0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(dist[0], 10.0, rtol=1e-3)
+    direct_target, _ = choice.choose(PM, None, obs, goal, points, reach=12.0)
+    # Without the graph the critic's straight line ranks the left top itself nearest the goal: no progress.
+    np.testing.assert_allclose(direct_target[0], [0.0, 2.0], atol=1e-6)

@@ -80,6 +80,7 @@ class PlannerConfig:
     warm_start: bool = True  # candidate 0 of each level reuses the previous decision's latent (not in the paper)
     waypoints: int = 0  # W dataset states the critic may route the coarse level through (0: off; control/waypoints)
     waypoint_reach: int = 0  # steps beyond which the coarse level goes to a waypoint (0: the largest stride's span)
+    waypoint_edge: int = 0  # > 0: distances to the goal along a graph of waypoints joined within this many steps
     replan_every: int = 8  # environment steps between replanning calls (a dense plan spans H - 1 = 31)
 
 

@@ -11,6 +11,7 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
+from mcplanner.control import waypoint_graph
 from mcplanner.control.hierarchy import hierarchical_plan
 
 
@@ -52,8 +53,18 @@ def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, s
     goal_n = norm.norm_obs(goals)
     actions = None
     warm = None  # per env: the last decision's (coarse eps, dense eps), with planner.warm_start
+    to_goal = None  # [E, W] the waypoints' graph distances to each episode's goal, with planner.waypoint_edge
+    if waypoints_n is not None and pc.waypoint_edge > 0 and pm.critic_net is not None:
+        t0 = time.perf_counter()
+        graph = waypoint_graph.graph_distances(pm, trained.critic_params, waypoints_n, pc.waypoint_edge)
+        to_goal = waypoint_graph.distance_to_goals(
+            pm, trained.critic_params, waypoints_n, graph, goal_n, pc.waypoint_edge
+        )
+        graph_seconds = time.perf_counter() - t0
+    else:
+        graph_seconds = 0.0
     first_plan = None
-    calls, plan_seconds = 0, 0.0
+    calls, plan_seconds = 0, graph_seconds
     sigma = float(trained.config.model.prior_sigma)
     bar = tqdm(total=max_steps, desc='episodes', unit='step', disable=not show_progress, dynamic_ncols=True)
     for t in range(max_steps):
@@ -77,6 +88,7 @@ def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, s
                 strides=tuple(strides),
                 warm=None if warm is None else (warm[0][rows], warm[1][rows]),
                 waypoints=waypoints_n,
+                to_goal=None if to_goal is None else to_goal[rows],
             )
             if pc.warm_start:
                 if warm is None:

@@ -6,7 +6,8 @@ one plan. Then the coarse level plans to a waypoint instead: among W states draw
 (data/waypoints.py), the one closest to the goal by the critic's estimated steps among those the critic deems
 reachable within `reach` steps; if none is, the one that minimizes the estimated steps through it. The critic
 learns by TD bootstrapping, so its distances cross episode boundaries where the model's windows cannot: a chain
-of waypoints, one per decision, stitches episodes.
+of waypoints, one per decision, stitches episodes. With planner.waypoint_edge > 0, "nearest the goal" is measured
+along a graph of the waypoints instead of by the critic's direct estimate (control/waypoint_graph.py).
 """
 
 import jax.numpy as jnp
@@ -14,9 +15,12 @@ import jax.numpy as jnp
 from mcplanner.training.critic_update import steps_to_goal
 
 
-def choose(pm, critic_params, obs, goal, waypoints, reach):
+def choose(pm, critic_params, obs, goal, waypoints, reach, to_goal=None, edge=0.0):
     """obs, goal [B, obs], waypoints [W, obs] (normalized) -> (target [B, obs], its estimated steps [B]).
-    The goal itself where it is within `reach` steps, else the reachable waypoint nearest the goal."""
+    The goal itself where it is within `reach` steps, else the reachable waypoint nearest the goal. `to_goal`
+    [B, W]: each waypoint's distance to the goal along the waypoint graph (control/waypoint_graph.py), used
+    instead of the critic's; then the critic's direct estimate of the goal is trusted only within `edge` steps,
+    beyond that the graph's (the first hop, to a waypoint within `edge`, plus the waypoint's path)."""
     b, w = obs.shape[0], waypoints.shape[0]
 
     def steps(a, c):
@@ -24,7 +28,12 @@ def choose(pm, critic_params, obs, goal, waypoints, reach):
 
     d_goal = steps(obs, goal)  # [B]
     d_sw = steps(jnp.repeat(obs, w, axis=0), jnp.tile(waypoints, (b, 1))).reshape(b, w)
-    d_wg = steps(jnp.tile(waypoints, (b, 1)), jnp.repeat(goal, w, axis=0)).reshape(b, w)
+    if to_goal is None:
+        d_wg = steps(jnp.tile(waypoints, (b, 1)), jnp.repeat(goal, w, axis=0)).reshape(b, w)
+    else:
+        d_wg = to_goal
+        via = jnp.min(jnp.where(d_sw <= edge, d_sw, jnp.inf) + to_goal, axis=1)
+        d_goal = jnp.where(d_goal <= edge, d_goal, jnp.where(jnp.isfinite(via), via, d_goal))
     reachable = d_sw <= reach
     pick = jnp.where(
         reachable.any(axis=1),

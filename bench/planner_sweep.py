@@ -1,0 +1,117 @@
+"""Closed-loop success as a function of the planner's N (candidates), K (coarse times) and r (refinement steps).
+
+    python bench/planner_sweep.py --checkpoint RUN [RUN ...] [--episodes 10] [--out docs/results/planner_sweep.json]
+
+One axis at a time around the run's planner settings (plus any --set): N in 1 4 16 32, K in 2 5 10, r in 0 2 4,
+each evaluated on tasks 1-5 with the same episodes (same env seeds) and the same trained runs. K only moves the
+plan when candidates are scored on the chain (planner.endpoint = chain: the plan is G(G(x1, 1, t_{K-1}), t_{K-1},
+0)); with the jump it changes only the pictures, so the K axis is always run on the chain. Writes the JSON and a
+PNG with one panel per axis.
+"""
+
+import argparse
+import dataclasses
+import sys
+import time
+
+import numpy as np
+
+from mcplanner import configs, hardware
+from mcplanner.evaluation.protocol import evaluate
+from mcplanner.storage import atomic_path, write_json
+from mcplanner.training.components import load_trained
+
+AXES = {
+    'num_candidates': (1, 4, 16, 32),
+    'coarse_times': (2, 5, 10),
+    'refine_steps': (0, 2, 4),
+}
+
+
+def coarse_grid(k):
+    """K evenly spaced coarse times ending at 0: K 5 gives the default (0.8, 0.6, 0.4, 0.2, 0.0)."""
+    return tuple(float(round(1.0 - (i + 1) / k, 6)) for i in range(k))
+
+
+def setting(base, axis, value):
+    if axis == 'coarse_times':
+        return dataclasses.replace(base, coarse_times=coarse_grid(value), endpoint='chain')
+    return dataclasses.replace(base, **{axis: value})
+
+
+def plot(path, rows):
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(AXES), figsize=(4 * len(AXES), 3.2), sharey=True)
+    for ax, axis in zip(axes, AXES, strict=True):
+        pts = [r for r in rows if r['axis'] == axis]
+        x = [r['value'] for r in pts]
+        m = [r['overall_success_mean'] for r in pts]
+        s = [r['overall_success_std'] for r in pts]
+        ax.errorbar(x, m, yerr=s, marker='o', capsize=3)
+        ax.set_xlabel({'num_candidates': 'N', 'coarse_times': 'K (chain)', 'refine_steps': 'r'}[axis])
+        ax.set_xticks(x)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel('success (%)')
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format='png', dpi=110)
+    plt.close(fig)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument('--checkpoint', nargs='+', required=True, metavar='RUN')
+    p.add_argument('--episodes', type=int, default=10, help='episodes per task (default 10)')
+    p.add_argument('--eval-seed', type=int, default=0)
+    p.add_argument('--set', dest='overrides', action='append', default=[], metavar='planner.KEY=VALUE')
+    p.add_argument('--axes', nargs='+', default=list(AXES), choices=list(AXES))
+    p.add_argument('--out', default=None, help='JSON path; the PNG goes beside it')
+    args = p.parse_args()
+    t0 = time.time()
+    runs = [load_trained(d) for d in args.checkpoint]
+    base = configs.apply_overrides(runs[0].config, configs.parse_overrides(args.overrides)).planner
+    rows, done = [], {}
+    for axis in args.axes:
+        for value in AXES[axis]:
+            pc = setting(base, axis, value)
+            if pc in done:  # the base setting appears on every axis: evaluate it once
+                rows.append({**done[pc], 'axis': axis, 'value': value})
+                continue
+            overall, per_task = [], []
+            for trained in runs:
+                result, _, _ = evaluate(trained, (1, 2, 3, 4, 5), args.episodes, args.eval_seed, pc, False)
+                overall.append(result['overall_success'])
+                per_task.append(result['per_task_success'])
+            row = {
+                'axis': axis,
+                'value': value,
+                'planner': dataclasses.asdict(pc),
+                'overall_success_mean': float(np.mean(overall)),
+                'overall_success_std': float(np.std(overall)),
+                'per_seed': overall,
+                'per_task_success': {k: float(np.mean([t[k] for t in per_task])) for k in per_task[0]},
+            }
+            done[pc] = row
+            rows.append(row)
+            print(f'{axis}={value}: {row["overall_success_mean"]:.1f} +- {row["overall_success_std"]:.1f}%', flush=True)
+    out = {
+        'dataset': runs[0].dataset,
+        'checkpoints': args.checkpoint,
+        'episodes_per_task': args.episodes,
+        'eval_seed': args.eval_seed,
+        'rows': rows,
+        'command': 'python bench/planner_sweep.py ' + ' '.join(sys.argv[1:]),
+        'hardware': hardware.describe(),
+        'wall_minutes': round((time.time() - t0) / 60, 2),
+    }
+    if args.out:
+        write_json(args.out, out)
+        plot(args.out.rsplit('.', 1)[0] + '.png', rows)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,60 @@
+"""Distances to the goal along a graph of waypoints, for routing goals that the critic alone misjudges.
+
+The critic's estimate is trustworthy at short range, where the data's own episodes pin it down, and optimistic
+across walls far away (it rates a goal behind a wall by the straight line). So, as test-time graph search does
+(TTGS, the best published PointMaze figures in ../shared/REFERENCE.md), the waypoints (data/waypoints.py) become
+nodes, joined where the critic puts them at most `edge` steps apart, and long distances are shortest paths: a
+path can only cross a wall through a chain of short, believable hops. Built once per evaluation (W^2 critic
+calls, Dijkstra from every node); the distance from every waypoint to each episode's goal is computed once at
+its reset (the goal is fixed); control/waypoints.py then picks, at every decision, the reachable waypoint with
+the shortest graph distance to the goal.
+"""
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from scipy.sparse.csgraph import csgraph_from_dense, shortest_path
+
+from mcplanner.training.critic_update import steps_to_goal
+
+UNCONNECTED = 1e6  # added to the direct estimate of waypoints the graph does not connect to a goal
+
+
+@functools.partial(jax.jit, static_argnames=('pm',))
+def _steps_block(pm, critic_params, a, b):
+    """[n, obs] x [m, obs] -> [n, m] critic steps from each row of a to each row of b."""
+    n, m = a.shape[0], b.shape[0]
+    v = pm.critic_net.apply(critic_params, jnp.repeat(a, m, axis=0), jnp.tile(b, (n, 1)))
+    return steps_to_goal(v, pm.discount).reshape(n, m)
+
+
+def pairwise_steps(pm, critic_params, a, b, chunk=128):
+    """Critic steps [len(a), len(b)] (normalized inputs), in row chunks so memory stays at chunk * len(b)."""
+    a = np.asarray(a, np.float32)
+    pad = (-len(a)) % chunk  # one compiled shape for every chunk
+    a_p = np.concatenate([a, np.repeat(a[:1], pad, axis=0)]) if pad else a
+    rows = [np.asarray(_steps_block(pm, critic_params, a_p[i : i + chunk], b)) for i in range(0, len(a_p), chunk)]
+    return np.concatenate(rows)[: len(a)]
+
+
+def graph_distances(pm, critic_params, waypoints, edge):
+    """All-pairs shortest paths [W, W] (steps) over the waypoints, joined where the critic says <= edge steps."""
+    steps = pairwise_steps(pm, critic_params, waypoints, waypoints)
+    np.fill_diagonal(steps, np.inf)
+    weights = np.where(steps <= edge, np.maximum(steps, 1e-3), np.inf)  # a zero weight would read as "no edge"
+    dist = shortest_path(csgraph_from_dense(weights, null_value=np.inf), method='D', directed=True)
+    return dist.astype(np.float32)
+
+
+def distance_to_goals(pm, critic_params, waypoints, paths, goals, edge, chunk=8):
+    """[E, W] steps from every waypoint to each goal: the graph's path to a waypoint within `edge` steps of the
+    goal, then that last hop. A waypoint with no such path ranks behind every connected one, by the critic's
+    direct estimate (1e6 steps more)."""
+    direct = pairwise_steps(pm, critic_params, waypoints, goals)  # [W, E]
+    last = np.where(direct <= edge, direct, np.inf).T  # [E, W]
+    out = np.empty_like(last)
+    for i in range(0, len(last), chunk):  # min-plus product paths (x) last, a few goals at a time
+        out[i : i + chunk] = np.min(paths[None, :, :] + last[i : i + chunk, None, :], axis=-1)
+    return np.where(np.isfinite(out), out, UNCONNECTED + direct.T).astype(np.float32)
