@@ -1,4 +1,5 @@
 """Decision latency: MCPlanner (N 16, K 5, r 2) vs a Diffuser-style 100-step sampler on the same backbone.
+The planner is timed with the config's planner.endpoint and with both endpoints (chain, jump) side by side.
 
     python bench/plan_bench.py [--configs cpu paper] [--batch 64] [--out docs/results/plan_bench.json]
 
@@ -57,11 +58,12 @@ def bench(name, batch, sampler_steps):
         fns[f'mcplanner_b{b}'] = lambda s=s, g=g, st=stride: (
             plan(pm, state.ema_params, cp, s, g, st, key, pc=pc, sigma=sigma).actions
         )
-        # Candidates scored by the one-call jump G(x1, 1, 0) (planner.endpoint = 'jump').
-        pj = dataclasses.replace(pc, endpoint='jump')
-        fns[f'jump_b{b}'] = lambda s=s, g=g, st=stride, pj=pj: (
-            plan(pm, state.ema_params, cp, s, g, st, key, pc=pj, sigma=sigma).actions
-        )
+        # Both ways of scoring candidates: the chain's endpoint (Alg. 2) and the one-call jump G(x1, 1, 0).
+        for endpoint in ('chain', 'jump'):
+            pe = dataclasses.replace(pc, endpoint=endpoint)
+            fns[f'{endpoint}_b{b}'] = lambda s=s, g=g, st=stride, pe=pe: (
+                plan(pm, state.ema_params, cp, s, g, st, key, pc=pe, sigma=sigma).actions
+            )
         # The plan alone, without decoding the winner's coarse subgoals (what the dense level of control calls).
         fns[f'plan_only_b{b}'] = lambda s=s, g=g, st=stride: (
             plan(pm, state.ema_params, cp, s, g, st, key, pc=pc, sigma=sigma, with_hierarchy=False).actions
@@ -85,11 +87,12 @@ def bench(name, batch, sampler_steps):
         'latency_ms_single_query': ms['mcplanner_b1'],
         'latency_ms_decision_single_query': ms['decision_b1'],
         'latency_ms_plan_only_single_query': ms['plan_only_b1'],
+        'latency_ms_chain_single_query': ms['chain_b1'],
         'latency_ms_jump_single_query': ms['jump_b1'],
         'endpoint': pc.endpoint,
         f'latency_ms_{sampler_steps}_step_sampler': ms[f'sampler{sampler_steps}_b1'],
         'speedup_vs_sampler': ms[f'sampler{sampler_steps}_b1'] / ms['mcplanner_b1'],
-        'speedup_jump_vs_sampler': ms[f'sampler{sampler_steps}_b1'] / ms['jump_b1'],
+        'speedup_chain_vs_sampler': ms[f'sampler{sampler_steps}_b1'] / ms['chain_b1'],
         'batch': batch,
         'per_query_ms_batched': ms[f'mcplanner_b{batch}'] / batch,
     }
@@ -106,10 +109,11 @@ def main():
     rows = {name: bench(name, args.batch, args.sampler_steps) for name in args.configs}
     for r in rows.values():
         print(
-            f'{r["config"]:6s} MCPlanner call {r["latency_ms_single_query"]:7.2f} ms (1 query), '
+            f'{r["config"]:6s} MCPlanner call ({r["endpoint"]}) {r["latency_ms_single_query"]:7.2f} ms (1 query), '
             f'{r["per_query_ms_batched"]:6.2f} ms/query batched x{r["batch"]}; without subgoal decoding '
-            f'{r["latency_ms_plan_only_single_query"]:7.2f} ms; jump-scored '
-            f'{r["latency_ms_jump_single_query"]:7.2f} ms; two-level decision '
+            f'{r["latency_ms_plan_only_single_query"]:7.2f} ms; scored on the chain / jump '
+            f'{r["latency_ms_chain_single_query"]:7.2f} / {r["latency_ms_jump_single_query"]:7.2f} ms; two-level '
+            f'decision '
             f'{r["latency_ms_decision_single_query"]:7.2f} ms; {args.sampler_steps}-step sampler '
             f'{r[f"latency_ms_{args.sampler_steps}_step_sampler"]:8.2f} ms -> {r["speedup_vs_sampler"]:.1f}x'
         )

@@ -142,3 +142,20 @@ def test_graph_routing_picks_the_waypoint_on_the_way_round():
     direct_target, _ = choice.choose(PM, None, obs, goal, points, reach=12.0)
     # Without the graph the critic's straight line ranks the left top itself nearest the goal: no progress.
     np.testing.assert_allclose(direct_target[0], [0.0, 2.0], atol=1e-6)
+    # The hierarchy passes the graph through: its coarse plan (10 steps: stride 4 of (1, 4)) ends at that waypoint.
+    pc = PlannerConfig(num_candidates=2, top_m=1, refine_steps=0, beta=0.0, waypoint_reach=12, waypoint_edge=10)
+    _, coarse, stride, _ = hierarchical_plan(
+        PM,
+        {},
+        None,
+        obs,
+        goal,
+        jax.random.PRNGKey(0),
+        pc=pc,
+        sigma=0.0,
+        strides=(1, 4),
+        waypoints=points,
+        to_goal=jnp.asarray(to_goal),
+    )
+    assert int(stride[0]) == 4
+    np.testing.assert_allclose(coarse.states[0, -1], [0.0, 1.0], atol=1e-6)

@@ -62,7 +62,16 @@ def hierarchical_plan(
     k_coarse, k_dense = jax.random.split(rng)
     dense_span = pm.horizon - 1
     if waypoints is not None and pm.critic_net is not None:
-        goal, distance = waypoint_lib.choose(pm, critic_params, obs, goal, waypoints, reach_of(pc, strides, pm.horizon))
+        goal, distance = waypoint_lib.choose(
+            pm,
+            critic_params,
+            obs,
+            goal,
+            waypoints,
+            reach_of(pc, strides, pm.horizon),
+            to_goal=to_goal,
+            edge=float(pc.waypoint_edge),
+        )
     else:
         distance = estimated_distance(pm, critic_params, obs, goal, max(strides))
     stride = choose_stride(distance, strides, pm.horizon)
