@@ -134,7 +134,7 @@ def test_graph_routing_picks_the_waypoint_on_the_way_round():
     goal = jnp.asarray([[2.0, 2.0]])
     obs = jnp.asarray([[0.0, 2.0]])  # the left top; the straight line to the goal is 20 steps, the way round 60
     to_goal = waypoint_graph.distance_to_goals(PM, None, points, paths, goal, edge=10.5)
-    target, dist = choice.choose(PM, None, obs, goal, points, reach=12.0, to_goal=to_goal, edge=10.5)
+    target, dist = choice.choose(PM, None, obs, goal, points, reach=12.0, to_goal=to_goal, graph=paths, edge=10.5)
     # Beyond one hop, the graph's 60 steps (not the critic's 20) decide that the goal is far; the reachable
     # waypoints are the left top itself (0 steps, 60 to go) and [0, 1] (10 steps, 50 to go): [0, 1] wins.
     np.testing.assert_allclose(target[0], [0.0, 1.0], atol=1e-6)
@@ -142,6 +142,13 @@ def test_graph_routing_picks_the_waypoint_on_the_way_round():
     direct_target, _ = choice.choose(PM, None, obs, goal, points, reach=12.0)
     # Without the graph the critic's straight line ranks the left top itself nearest the goal: no progress.
     np.testing.assert_allclose(direct_target[0], [0.0, 2.0], atol=1e-6)
+    # With a longer reach the critic alone would head straight for the goal (20 steps by the line); along the
+    # graph only the left side is within 25 steps, and its bottom [0, 0] (40 to go) is the best of it.
+    target, dist = choice.choose(PM, None, obs, goal, points, reach=25.0, to_goal=to_goal, graph=paths, edge=10.5)
+    np.testing.assert_allclose(target[0], [0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(dist[0], 20.0, rtol=1e-3)
+    straight, _ = choice.choose(PM, None, obs, goal, points, reach=25.0)
+    np.testing.assert_allclose(straight[0], goal[0], atol=1e-6)
     # The hierarchy passes the graph through: its coarse plan (10 steps: stride 4 of (1, 4)) ends at that waypoint.
     pc = PlannerConfig(num_candidates=2, top_m=1, refine_steps=0, beta=0.0, waypoint_reach=12, waypoint_edge=10)
     _, coarse, stride, _ = hierarchical_plan(
@@ -156,6 +163,7 @@ def test_graph_routing_picks_the_waypoint_on_the_way_round():
         strides=(1, 4),
         waypoints=points,
         to_goal=jnp.asarray(to_goal),
+        graph=jnp.asarray(paths),
     )
     assert int(stride[0]) == 4
     np.testing.assert_allclose(coarse.states[0, -1], [0.0, 1.0], atol=1e-6)

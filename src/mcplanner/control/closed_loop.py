@@ -53,7 +53,7 @@ def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, s
     goal_n = norm.norm_obs(goals)
     actions = None
     warm = None  # per env: the last decision's (coarse eps, dense eps), with planner.warm_start
-    to_goal = None  # [E, W] the waypoints' graph distances to each episode's goal, with planner.waypoint_edge
+    graph = to_goal = None  # [W, W] the waypoint graph's paths and [E, W] to each goal, with planner.waypoint_edge
     if waypoints_n is not None and pc.waypoint_edge > 0 and pm.critic_net is not None:
         t0 = time.perf_counter()
         graph = waypoint_graph.graph_distances(pm, trained.critic_params, waypoints_n, pc.waypoint_edge)
@@ -89,6 +89,7 @@ def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, s
                 warm=None if warm is None else (warm[0][rows], warm[1][rows]),
                 waypoints=waypoints_n,
                 to_goal=None if to_goal is None else to_goal[rows],
+                graph=graph,
             )
             if pc.warm_start:
                 if warm is None:

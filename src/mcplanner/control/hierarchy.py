@@ -52,13 +52,14 @@ def hierarchical_plan(
     warm=None,
     waypoints=None,
     to_goal=None,
+    graph=None,
 ):
     """obs, goal [B, obs] normalized -> (dense Plan at stride 1, coarse Plan, coarse stride [B], subgoal [B, obs]).
     `force_stride` fixes the coarse stride instead of choosing it from the critic's distance. `warm`: the
     previous decision's (coarse eps, dense eps), each [B, H, D], as candidate 0 of each level. `waypoints`
     [W, obs] (normalized): a goal beyond reach_of(...) steps is replaced, for the coarse level, by the waypoint
-    the critic picks (control/waypoints.py); `to_goal` [B, W]: the waypoints' graph distances to each goal
-    (control/waypoint_graph.py, with planner.waypoint_edge > 0)."""
+    the critic picks (control/waypoints.py); `to_goal` [B, W] and `graph` [W, W]: the waypoints' graph
+    distances to each goal and to each other (control/waypoint_graph.py, with planner.waypoint_edge > 0)."""
     k_coarse, k_dense = jax.random.split(rng)
     dense_span = pm.horizon - 1
     if waypoints is not None and pm.critic_net is not None:
@@ -70,6 +71,7 @@ def hierarchical_plan(
             waypoints,
             reach_of(pc, strides, pm.horizon),
             to_goal=to_goal,
+            graph=graph,
             edge=float(pc.waypoint_edge),
         )
     else:

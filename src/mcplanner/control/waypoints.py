@@ -10,17 +10,21 @@ of waypoints, one per decision, stitches episodes. With planner.waypoint_edge > 
 along a graph of the waypoints instead of by the critic's direct estimate (control/waypoint_graph.py).
 """
 
+import jax
 import jax.numpy as jnp
 
 from mcplanner.training.critic_update import steps_to_goal
 
+FIRST_HOPS = 16  # with a graph: the nearest waypoints (within `edge`) through which a path may leave the state
 
-def choose(pm, critic_params, obs, goal, waypoints, reach, to_goal=None, edge=0.0):
+
+def choose(pm, critic_params, obs, goal, waypoints, reach, to_goal=None, graph=None, edge=0.0):
     """obs, goal [B, obs], waypoints [W, obs] (normalized) -> (target [B, obs], its estimated steps [B]).
-    The goal itself where it is within `reach` steps, else the reachable waypoint nearest the goal. `to_goal`
-    [B, W]: each waypoint's distance to the goal along the waypoint graph (control/waypoint_graph.py), used
-    instead of the critic's; then the critic's direct estimate of the goal is trusted only within `edge` steps,
-    beyond that the graph's (the first hop, to a waypoint within `edge`, plus the waypoint's path)."""
+    The goal itself where it is within `reach` steps, else the reachable waypoint nearest the goal. With the
+    waypoint graph (control/waypoint_graph.py: `to_goal` [B, W] each waypoint's path length to the goal,
+    `graph` [W, W] all paths), both distances are the graph's: from the state, a first hop of at most `edge`
+    steps to one of its FIRST_HOPS nearest waypoints, then the graph; the critic's direct estimate is trusted
+    only within `edge` steps. So a waypoint behind a wall is neither "reachable" nor "near the goal"."""
     b, w = obs.shape[0], waypoints.shape[0]
 
     def steps(a, c):
@@ -32,7 +36,10 @@ def choose(pm, critic_params, obs, goal, waypoints, reach, to_goal=None, edge=0.
         d_wg = steps(jnp.tile(waypoints, (b, 1)), jnp.repeat(goal, w, axis=0)).reshape(b, w)
     else:
         d_wg = to_goal
-        via = jnp.min(jnp.where(d_sw <= edge, d_sw, jnp.inf) + to_goal, axis=1)
+        neg, first = jax.lax.top_k(-jnp.where(d_sw <= edge, d_sw, jnp.inf), min(FIRST_HOPS, w))  # [B, k]
+        along = jnp.min(-neg[:, :, None] + graph[first], axis=1)  # [B, W] state -> first hop -> waypoint
+        d_sw = jnp.where(jnp.isfinite(-neg).any(axis=1, keepdims=True), along, d_sw)  # no first hop: the critic
+        via = jnp.min(d_sw + to_goal, axis=1)
         d_goal = jnp.where(d_goal <= edge, d_goal, jnp.where(jnp.isfinite(via), via, d_goal))
     reachable = d_sw <= reach
     pick = jnp.where(
