@@ -65,3 +65,17 @@ def test_eval_smoke_writes_results_and_plots(tiny_run, tmp_path):
     assert 0.0 <= r['overall_success_mean'] <= 100.0 and r['episodes_per_task'] == 1
     assert os.path.exists(os.path.join(out, 'plots', 'task1.png'))
     assert os.path.exists(os.path.join(out, 'table.md')) and s['paper_mcplanner'] == 86
+
+
+def test_eval_smoke_with_the_waypoint_graph(tiny_run, tmp_path):
+    import dataclasses
+
+    trained = load_trained(tiny_run)
+    assert trained.critic_net is not None
+    pc = dataclasses.replace(trained.config.planner, waypoints=64, waypoint_edge=4, waypoint_reach=12)
+    out = str(tmp_path / 'eval_graph')
+    evaluate_runs([tiny_run], out, (1,), 2, eval_seed=0, planner_config=pc, show_progress=False)
+    with open(os.path.join(out, 'results.json')) as f:
+        r = json.load(f)
+    assert r['planner']['waypoint_edge'] == 4 and r['planner']['waypoints'] == 64
+    assert r['runs'][0]['planner_calls'] > 0 and 0.0 <= r['overall_success_mean'] <= 100.0
