@@ -1,5 +1,6 @@
 """Decision latency: MCPlanner (N 16, K 5, r 2) vs a Diffuser-style 100-step sampler on the same backbone.
-The planner is timed with the config's planner.endpoint and with both endpoints (chain, jump) side by side.
+The planner is timed with the config's planner.endpoint and with both endpoints (chain, jump) side by side, and
+the two-level decision with and without routing through a 1,024-waypoint graph.
 
     python bench/plan_bench.py [--configs cpu paper] [--batch 64] [--out docs/results/plan_bench.json]
 
@@ -31,6 +32,7 @@ sys.path.insert(0, __file__.rsplit('/', 1)[0])
 from common import time_calls  # noqa: E402
 
 OBS, ACT = 2, 2
+WAYPOINTS = 1024
 
 
 def bench(name, batch, sampler_steps):
@@ -71,6 +73,28 @@ def bench(name, batch, sampler_steps):
         fns[f'decision_b{b}'] = lambda s=s, g=g: (
             hierarchical_plan(pm, state.ema_params, cp, s, g, key, pc=pc, sigma=sigma, strides=strides)[0].actions
         )
+        # The same decision routed through the waypoint graph (W 1024; shapes are what cost, so random values).
+        pg = dataclasses.replace(pc, waypoints=WAYPOINTS, waypoint_edge=4, waypoint_reach=12)
+        r = np.random.default_rng(7)
+        pts = jnp.asarray(r.normal(size=(WAYPOINTS, OBS)), jnp.float32)
+        graph = jnp.asarray(r.uniform(0, 100, size=(WAYPOINTS, WAYPOINTS)), jnp.float32)
+        to_goal = jnp.asarray(r.uniform(0, 100, size=(b, WAYPOINTS)), jnp.float32)
+        fns[f'decision_graph_b{b}'] = lambda s=s, g=g, pg=pg, pts=pts, graph=graph, to_goal=to_goal: (
+            hierarchical_plan(
+                pm,
+                state.ema_params,
+                cp,
+                s,
+                g,
+                key,
+                pc=pg,
+                sigma=sigma,
+                strides=strides,
+                waypoints=pts,
+                to_goal=to_goal,
+                graph=graph,
+            )[0].actions
+        )
         x1 = jnp.repeat(linear_prior(s, g, h, ACT), n, axis=0) + sigma * jax.random.normal(key, (b * n, h, OBS + ACT))
         cond = jnp.repeat(condition(s, g, stride), n, axis=0)
         sampler = jax.jit(lambda x, c: euler_sample(gctm, state.ema_params, x, c, sampler_steps))
@@ -86,6 +110,7 @@ def bench(name, batch, sampler_steps):
         'latency_ms': ms,
         'latency_ms_single_query': ms['mcplanner_b1'],
         'latency_ms_decision_single_query': ms['decision_b1'],
+        'latency_ms_decision_graph_single_query': ms['decision_graph_b1'],
         'latency_ms_plan_only_single_query': ms['plan_only_b1'],
         'latency_ms_chain_single_query': ms['chain_b1'],
         'latency_ms_jump_single_query': ms['jump_b1'],
@@ -113,8 +138,8 @@ def main():
             f'{r["per_query_ms_batched"]:6.2f} ms/query batched x{r["batch"]}; without subgoal decoding '
             f'{r["latency_ms_plan_only_single_query"]:7.2f} ms; scored on the chain / jump '
             f'{r["latency_ms_chain_single_query"]:7.2f} / {r["latency_ms_jump_single_query"]:7.2f} ms; two-level '
-            f'decision '
-            f'{r["latency_ms_decision_single_query"]:7.2f} ms; {args.sampler_steps}-step sampler '
+            f'decision {r["latency_ms_decision_single_query"]:7.2f} ms (with the waypoint graph '
+            f'{r["latency_ms_decision_graph_single_query"]:7.2f} ms); {args.sampler_steps}-step sampler '
             f'{r[f"latency_ms_{args.sampler_steps}_step_sampler"]:8.2f} ms -> {r["speedup_vs_sampler"]:.1f}x'
         )
     main_row = rows.get('cpu', next(iter(rows.values())))
