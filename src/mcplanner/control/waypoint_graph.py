@@ -10,24 +10,16 @@ its reset (the goal is fixed); control/waypoints.py then picks, at every decisio
 the shortest graph distance to the goal.
 """
 
-import functools
-
 import jax
-import jax.numpy as jnp
 import numpy as np
 from scipy.sparse.csgraph import csgraph_from_dense, shortest_path
 
-from mcplanner.training.critic_update import steps_to_goal
+from mcplanner.control.waypoints import pair_steps
 
 UNCONNECTED = 1e6  # added to the direct estimate of waypoints the graph does not connect to a goal
 
 
-@functools.partial(jax.jit, static_argnames=('pm',))
-def _steps_block(pm, critic_params, a, b):
-    """[n, obs] x [m, obs] -> [n, m] critic steps from each row of a to each row of b."""
-    n, m = a.shape[0], b.shape[0]
-    v = pm.critic_net.apply(critic_params, jnp.repeat(a, m, axis=0), jnp.tile(b, (n, 1)))
-    return steps_to_goal(v, pm.discount).reshape(n, m)
+_steps_block = jax.jit(pair_steps, static_argnames=('pm',))
 
 
 def pairwise_steps(pm, critic_params, a, b, chunk=128):

@@ -18,6 +18,13 @@ from mcplanner.training.critic_update import steps_to_goal
 FIRST_HOPS = 16  # with a graph: the nearest waypoints (within `edge`) through which a path may leave the state
 
 
+def pair_steps(pm, critic_params, a, b):
+    """[n, obs] x [m, obs] -> [n, m] the critic's steps from each row of a to each row of b (normalized)."""
+    n, m = a.shape[0], b.shape[0]
+    v = pm.critic_net.apply(critic_params, jnp.repeat(a, m, axis=0), jnp.tile(b, (n, 1)))
+    return steps_to_goal(v, pm.discount).reshape(n, m)
+
+
 def choose(pm, critic_params, obs, goal, waypoints, reach, to_goal=None, graph=None, edge=0.0):
     """obs, goal [B, obs], waypoints [W, obs] (normalized) -> (target [B, obs], its estimated steps [B]).
     The goal itself where it is within `reach` steps, else the reachable waypoint nearest the goal. With the
@@ -27,13 +34,10 @@ def choose(pm, critic_params, obs, goal, waypoints, reach, to_goal=None, graph=N
     only within `edge` steps. So a waypoint behind a wall is neither "reachable" nor "near the goal"."""
     b, w = obs.shape[0], waypoints.shape[0]
 
-    def steps(a, c):
-        return steps_to_goal(pm.critic_net.apply(critic_params, a, c), pm.discount)
-
-    d_goal = steps(obs, goal)  # [B]
-    d_sw = steps(jnp.repeat(obs, w, axis=0), jnp.tile(waypoints, (b, 1))).reshape(b, w)
+    d_goal = steps_to_goal(pm.critic_net.apply(critic_params, obs, goal), pm.discount)  # [B]
+    d_sw = pair_steps(pm, critic_params, obs, waypoints)  # [B, W]
     if to_goal is None:
-        d_wg = steps(jnp.tile(waypoints, (b, 1)), jnp.repeat(goal, w, axis=0)).reshape(b, w)
+        d_wg = pair_steps(pm, critic_params, waypoints, goal).T
     else:
         d_wg = to_goal
         neg, first = jax.lax.top_k(-jnp.where(d_sw <= edge, d_sw, jnp.inf), min(FIRST_HOPS, w))  # [B, k]
