@@ -1,5 +1,6 @@
 """The closed loop counts success exactly as the env reports it, and the eval smoke run on a tiny checkpoint."""
 
+import dataclasses
 import json
 import os
 
@@ -23,21 +24,22 @@ class ScriptedEnv:
         return np.zeros(2, np.float32), {'goal': np.ones(2, np.float32)}
 
     def step(self, action):
+        self.actions = getattr(self, 'actions', []) + [np.asarray(action)]
         self.t += 1
         success = self.succeed_at is not None and self.t >= self.succeed_at
         truncated = self.t >= self.limit
         return np.zeros(2, np.float32), float(success), success, truncated and not success, {'success': float(success)}
 
 
-def test_success_counted_as_env_reports(tiny_run, monkeypatch):
-    trained = load_trained(tiny_run)
-    h = trained.config.model.horizon
+def _fake_planner(h, actions=None):
+    """A hierarchical_plan stand-in whose dense plan has the given normalized actions [H, 2] (zeros)."""
 
     def fake_plan(pm, params, critic_params, obs, goal, rng, **kw):
         b = obs.shape[0]
+        acts = jax.numpy.zeros((b, h, 2)) if actions is None else jax.numpy.broadcast_to(actions, (b, h, 2))
         p = Plan(
             jax.numpy.zeros((b, h, 2)),
-            jax.numpy.zeros((b, h, 2)),
+            acts,
             jax.numpy.zeros((b, 5, h, 2)),
             jax.numpy.zeros(b),
             jax.numpy.zeros(b),
@@ -47,13 +49,33 @@ def test_success_counted_as_env_reports(tiny_run, monkeypatch):
         )
         return p, p, jax.numpy.ones(b, jax.numpy.int32), goal
 
-    monkeypatch.setattr(closed_loop, 'hierarchical_plan', fake_plan)
+    return fake_plan
+
+
+def test_success_counted_as_env_reports(tiny_run, monkeypatch):
+    trained = load_trained(tiny_run)
+    monkeypatch.setattr(closed_loop, 'hierarchical_plan', _fake_planner(trained.config.model.horizon))
     envs = [ScriptedEnv(5, 20), ScriptedEnv(None, 20), ScriptedEnv(20, 20), ScriptedEnv(21, 20)]
     log = closed_loop.run_episodes(
         envs, [{}] * 4, trained, None, trained.config.planner, (1,), jax.random.PRNGKey(0), 20, show_progress=False
     )
     np.testing.assert_array_equal(log.success, [True, False, True, False])
     np.testing.assert_array_equal(log.length, [5, 20, 20, 20])
+
+
+def test_action_gain_scales_then_clips_the_planned_actions(tiny_run, monkeypatch):
+    trained = load_trained(tiny_run)
+    h = trained.config.model.horizon
+    planned = np.tile(np.array([[0.3, -0.2]], np.float32), (h, 1))
+    planned[1] = [3.0, -4.0]  # beyond the box once denormalized and doubled
+    monkeypatch.setattr(closed_loop, 'hierarchical_plan', _fake_planner(h, planned))
+    pc = dataclasses.replace(trained.config.planner, action_gain=2.0, replan_every=h)
+    env = ScriptedEnv(None, 3)
+    closed_loop.run_episodes([env], [{}], trained, None, pc, (1,), jax.random.PRNGKey(0), 3, show_progress=False)
+    expected = np.clip(2.0 * np.asarray(trained.normalizer.denorm_act(planned[:3])), -1.0, 1.0)
+    np.testing.assert_allclose(np.stack(env.actions), expected, rtol=1e-6)
+    assert np.abs(expected[1]).max() == 1.0  # the clip is exercised
+    assert not np.allclose(expected[0], np.asarray(trained.normalizer.denorm_act(planned[:1]))[0])  # so is the gain
 
 
 def test_eval_smoke_writes_results_and_plots(tiny_run, tmp_path):
@@ -63,13 +85,16 @@ def test_eval_smoke_writes_results_and_plots(tiny_run, tmp_path):
         r = json.load(f)
     assert set(r['per_task_success']) == {'task1', 'task2'}
     assert 0.0 <= r['overall_success_mean'] <= 100.0 and r['episodes_per_task'] == 1
-    assert os.path.exists(os.path.join(out, 'plots', 'task1.png'))
-    assert os.path.exists(os.path.join(out, 'table.md')) and s['paper_mcplanner'] == 86
+    for name in ('task1.png', 'task1_episodes.png', 'task2_episodes.png', 'success.png'):
+        assert os.path.exists(os.path.join(out, 'plots', name)), name
+    assert s['paper_mcplanner'] == 86
+    with open(os.path.join(out, 'table.md')) as f:
+        row = f.read().splitlines()[2]
+    ours = f'{r["overall_success_mean"]:.0f} ±0'
+    assert row == f'| pointmaze | medium-navigate-v0 | {ours} | 1 x 2 x 1 | 86 | 91 (GCIQL+TTGS) |'
 
 
 def test_eval_smoke_with_the_waypoint_graph(tiny_run, tmp_path):
-    import dataclasses
-
     trained = load_trained(tiny_run)
     assert trained.critic_net is not None
     pc = dataclasses.replace(trained.config.planner, waypoints=64, waypoint_edge=4, waypoint_reach=12)

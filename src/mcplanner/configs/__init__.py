@@ -82,6 +82,7 @@ class PlannerConfig:
     waypoint_reach: int = 0  # steps beyond which the coarse level goes to a waypoint (0: the largest stride's span)
     waypoint_edge: int = 0  # > 0: distances to the goal along a graph of waypoints joined within this many steps
     replan_every: int = 8  # environment steps between replanning calls (a dense plan spans H - 1 = 31)
+    action_gain: float = 1.0  # executed action = clip(gain * planned action) (control/closed_loop.py says why)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -2,6 +2,11 @@
 
 All envs step together; every `replan_every` steps one batched planner call (all envs, all candidates) makes new
 dense plans, whose actions are executed in order until the next call. Finished envs leave the planner's batch.
+
+planner.action_gain scales the planned actions before the env's clip to its action box. A generative model
+conditioned only on (start, goal) averages the data's actions over the paths it cannot tell apart, so its
+actions come out shorter than the data's (|a| 0.75 against 0.94 on PointMaze windows, docs/RESULTS.md) and the
+agent moves slower than the expert it learned from; a gain > 1 restores the data's speed. Default 1: off.
 """
 
 import dataclasses
@@ -109,7 +114,7 @@ def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, s
                     'stride': np.asarray(stride),
                 }
         for i in np.flatnonzero(active):
-            a = np.clip(actions[i, k], -1.0, 1.0)
+            a = np.clip(pc.action_gain * actions[i, k], -1.0, 1.0)
             ob, _, terminated, truncated, info = envs[i].step(a)
             obs[i] = ob
             paths[i].append(ob.copy())

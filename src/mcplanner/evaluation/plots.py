@@ -45,6 +45,26 @@ def plot_plan(path, geometry, start, goal, coarse=None, dense=None, executed=Non
     plt.close(fig)
 
 
+def plot_episodes(path, geometry, paths, goals, success, title=''):
+    """Every episode of one task: executed paths, green where the env reported success, red (ending in an x)
+    where it did not, so that where failures get stuck is visible at a glance."""
+    fig, ax = plt.subplots(figsize=(5, 5))
+    draw_maze(ax, geometry)
+    for p, ok in zip(paths, success, strict=True):
+        color = 'tab:green' if ok else 'tab:red'
+        ax.plot(p[:, 0], p[:, 1], '-', color=color, lw=0.8, alpha=0.5)
+        if not ok:
+            ax.plot(*p[-1, :2], 'x', color=color, ms=6)
+    ax.plot(*paths[0][0, :2], 'o', color='k', ms=8, label='start (first episode)')
+    ax.plot(*goals[0][:2], '*', color='tab:blue', ms=14, label='goal (first episode)')
+    ax.legend(loc='upper right', fontsize=7, framealpha=0.8)
+    ax.set_title(f'{title}: {int(np.sum(success))} of {len(paths)} succeed', fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format='png', dpi=110)
+    plt.close(fig)
+
+
 def plot_success_bars(path, per_task, title=''):
     fig, ax = plt.subplots(figsize=(5, 3))
     names = list(per_task)

@@ -8,7 +8,7 @@ import numpy as np
 
 from mcplanner import hardware
 from mcplanner.data.maze_geometry import MazeGeometry
-from mcplanner.evaluation.plots import plot_plan, plot_success_bars
+from mcplanner.evaluation.plots import plot_episodes, plot_plan, plot_success_bars
 from mcplanner.evaluation.protocol import evaluate, make_eval_env
 from mcplanner.evaluation.reference import PUBLISHED
 from mcplanner.evaluation.tables import results_table
@@ -59,6 +59,17 @@ def evaluate_runs(
                     executed=log.paths[i],
                     title=f'{trained.dataset} task {task}: {"success" if log.success[i] else "failure"} '
                     f'(coarse stride {int(fp["stride"][i])})',
+                )
+                plots_made.append(path)
+                rows = np.flatnonzero(task_of == task)
+                path = os.path.join(out_dir, 'plots', f'task{task}_episodes.png')
+                plot_episodes(
+                    path,
+                    geometry,
+                    [log.paths[r] for r in rows],
+                    log.goals[rows],
+                    log.success[rows],
+                    title=f'{trained.dataset} task {task}',
                 )
                 plots_made.append(path)
     per_task = {k: [r['per_task_success'][k] for r in runs] for k in runs[0]['per_task_success']}

@@ -6,7 +6,7 @@ from mcplanner.evaluation.reference import PUBLISHED
 def results_table(rows):
     """rows: dicts with dataset, overall_success_mean, overall_success_std, seeds, episodes_per_task."""
     lines = [
-        '| Environment | Dataset | MCPlanner (ours) | seeds x episodes | MCPlanner (paper) | best published |',
+        '| Environment | Dataset | MCPlanner (ours) | seeds x tasks x episodes | MCPlanner (paper) | best published |',
         '|---|---|---|---|---|---|',
     ]
     for r in rows:
@@ -14,7 +14,7 @@ def results_table(rows):
         paper, best, who = PUBLISHED.get(r['dataset'], (None, None, ''))
         ours = f'{r["overall_success_mean"]:.0f} ±{r["overall_success_std"]:.0f}'
         lines.append(
-            f'| {env} | {rest} | {ours} | {len(r["seeds"])} x {r["episodes_per_task"] * len(r["per_task_success"])} '
+            f'| {env} | {rest} | {ours} | {len(r["seeds"])} x {len(r["per_task_success"])} x {r["episodes_per_task"]} '
             f'| {paper if paper is not None else "-"} | {best if best is not None else "-"} ({who}) |'
         )
     return '\n'.join(lines) + '\n'
