@@ -9,7 +9,9 @@ value, so its ranking is what matters, not its scale. The straight-line distance
 critic that ranks no better than that has not learned the walls. "Greedy success" walks the cell graph from
 each start cell, always to the free neighbour (or stays) whose centre the critic (or the straight line) puts
 closest to the goal cell's centre, and counts the pairs that reach the goal within 2 x BFS + 2 moves: whether
-the critic alone could steer around the walls.
+the critic alone could steer around the walls. "Scale along episodes" is the critic's median d(s_t, s_{t+k}) for
+states k steps apart inside one training episode (k real steps, an upper bound of the shortest path): the
+waypoint graph sums such short-range estimates, so their ratio to k is the graph's unit in real steps.
 """
 
 import argparse
@@ -19,6 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from mcplanner import hardware
+from mcplanner.data import files
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.evaluation.protocol import make_eval_env
 from mcplanner.storage import write_json
@@ -62,11 +65,28 @@ def greedy_success(geo, distance_fn, si, gi):
     return float(reached.mean())
 
 
+def scale_along_episodes(tm, offsets, rng, dataset_dir=None, pairs=4000):
+    """{k: the critic's median steps between training states k steps apart in one episode}."""
+    train, _ = files.load_pair(tm.dataset, dataset_dir)
+    obs, ends = np.asarray(train['observations'], np.float32), np.asarray(train['terminals'])
+    episode = np.concatenate([[0], np.cumsum(ends[:-1])])  # episode id of every row
+    out = {}
+    for k in offsets:
+        i = rng.integers(0, len(obs) - k, pairs)
+        i = i[episode[i] == episode[i + k]]
+        s, g = (jnp.asarray(tm.normalizer.norm_obs(obs[j])) for j in (i, i + k))
+        v = tm.critic_net.apply(tm.critic_params, s, g)
+        out[str(k)] = float(np.median(np.asarray(steps_to_goal(v, tm.config.critic.discount))))
+    return out
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--checkpoint', required=True)
     p.add_argument('--pairs', type=int, default=4000)
     p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--offsets', type=int, nargs='*', default=[2, 4, 8, 16, 31, 62, 124])
+    p.add_argument('--dataset-dir', default=None)
     p.add_argument('--out', default=None)
     args = p.parse_args()
     tm = load_trained(args.checkpoint)
@@ -97,6 +117,7 @@ def main():
 
     d = critic_distance(s_xy, g_xy)
     pairs = min(args.pairs, 1000)
+    along = scale_along_episodes(tm, args.offsets, rng, args.dataset_dir)
     out = {
         'checkpoint': args.checkpoint,
         'dataset': tm.dataset,
@@ -113,6 +134,7 @@ def main():
         'greedy_success_euclid': greedy_success(
             geo, lambda a, b: np.linalg.norm(a - b, axis=-1), si[:pairs], gi[:pairs]
         ),
+        'critic_steps_at_episode_offsets': along,
         'hardware': hardware.describe(),
         'command': 'python bench/critic_quality.py ' + ' '.join(sys.argv[1:]),
     }

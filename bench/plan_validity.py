@@ -4,7 +4,9 @@
 
 Queries are (start, goal, stride) of windows drawn from the validation split, so they are in distribution. For
 each stride it compares the data itself, the straight-line prior, the one-step GCTM map G(x1, 1, 0), the
-two-step chain G(G(x1, 1, 0.2), 0.2, 0) that plans use, and a 20-step Euler integration of the FM denoiser.
+two-step chain G(G(x1, 1, 0.2), 0.2, 0) that plans use, and a 20-step Euler integration of the FM denoiser;
+beside it, each one's mean action norm (raw units; the data's is its per-keyframe mean action): a model that
+averages over paths it cannot tell apart plans shorter actions than the data's.
 """
 
 import argparse
@@ -63,18 +65,21 @@ def main():
         for name, v in plans.items():
             xy = norm.denorm_obs(np.asarray(v)[..., : tm.obs_dim])
             walls = geo.in_wall(xy)
+            acts = b.actions if name == 'data' else np.asarray(v)[..., tm.obs_dim :]
             rows[stride][name] = {
                 'keyframes_in_walls': float(walls.mean()),
                 'plans_touching_walls': float(walls.any(1).mean()),
+                'mean_action_norm': float(np.linalg.norm(norm.denorm_act(np.asarray(acts)), axis=-1).mean()),
             }
         print(
             f'stride {stride:2d}: '
             + '  '.join(
                 f'{k} {100 * r["keyframes_in_walls"]:.0f}%/{100 * r["plans_touching_walls"]:.0f}%'
+                f' |a| {r["mean_action_norm"]:.2f}'
                 for k, r in rows[stride].items()
             )
         )
-    print('(keyframes in walls / plans touching a wall)')
+    print('(keyframes in walls / plans touching a wall, mean action norm)')
     out = {
         'checkpoint': args.checkpoint,
         'step': tm.step,

@@ -1,12 +1,16 @@
 """How trustworthy a run's waypoint graph is on a PointMaze: wrong edges, and routing with the model taken out.
 
-    python bench/waypoint_graph.py --checkpoint RUN [--waypoints 1024] [--edges 2 3 4 6 8] [--reach 12] [--out F]
+    python bench/waypoint_graph.py --checkpoint RUN [--waypoints 1024] [--edges 2 3 4 6 8] [--reach 12]
+        [--counts 512 1024 2048 4096] [--out F]
 
 For each edge threshold: edges per waypoint, waypoints without an edge, and the edges that join cells two or more
 BFS moves apart (a hop the point cannot make without passing a wall: the wormholes that shortest paths exploit).
 Then, for OGBench's tasks 1-5 at the first threshold >= 4 (or the last), the chain of waypoints that
 control/waypoints.py would pick if every hop were executed exactly (each pick becomes the next state): whether it
 reaches the goal, and in how many hops, against the BFS distance. That isolates the routing from the planner.
+With --counts: for each number of waypoints W, the share of waypoint pairs the graph connects at that threshold
+(a sparse graph leaves pairs with no path, which then fall back to the critic's direct estimate); larger mazes
+need more waypoints for the same density.
 """
 
 import argparse
@@ -14,6 +18,7 @@ import sys
 
 import jax.numpy as jnp
 import numpy as np
+from scipy.sparse.csgraph import connected_components
 
 from mcplanner import hardware
 from mcplanner.control import waypoint_graph
@@ -60,6 +65,7 @@ def main():
     p.add_argument('--waypoints', type=int, default=1024)
     p.add_argument('--edges', type=float, nargs='+', default=[2, 3, 4, 6, 8])
     p.add_argument('--reach', type=float, default=12.0)
+    p.add_argument('--counts', type=int, nargs='*', default=[], help='waypoint counts for the connectivity table')
     p.add_argument('--out', default=None)
     args = p.parse_args()
     tm = load_trained(args.checkpoint)
@@ -106,12 +112,27 @@ def main():
         )
         print(tasks[-1])
     env.close()
+    connectivity = []
+    for count in args.counts:
+        sub = tm.normalizer.norm_obs(waypoints.ensure(args.checkpoint, tm.dataset, count))
+        reach = np.isfinite(waypoint_graph.graph_distances(pm, tm.critic_params, sub, edge))
+        n_comp, labels = connected_components(reach, directed=True, connection='strong')
+        connectivity.append(
+            {
+                'waypoints': len(sub),
+                'connected_pairs_share': float(reach.mean()),
+                'strong_components': int(n_comp),
+                'largest_component_share': float(np.bincount(labels).max() / len(sub)),
+            }
+        )
+        print(connectivity[-1])
     out = {
         'checkpoint': args.checkpoint,
         'dataset': tm.dataset,
         'waypoints': len(pts),
         'edges': rows,
         'routing': {'edge': edge, 'reach': args.reach, 'tasks': tasks},
+        'connectivity': {'edge': edge, 'counts': connectivity},
         'hardware': hardware.describe(),
         'command': 'python bench/waypoint_graph.py ' + ' '.join(sys.argv[1:]),
     }

@@ -81,6 +81,7 @@ class PlannerConfig:
     waypoints: int = 0  # W dataset states the critic may route the coarse level through (0: off; control/waypoints)
     waypoint_reach: int = 0  # steps beyond which the coarse level goes to a waypoint (0: the largest stride's span)
     waypoint_edge: int = 0  # > 0: distances to the goal along a graph of waypoints joined within this many steps
+    calibrate_steps: bool = False  # critic steps -> real steps (control/step_scale.py); edge and reach in real steps
     replan_every: int = 8  # environment steps between replanning calls (a dense plan spans H - 1 = 31)
     action_gain: float = 1.0  # executed action = clip(gain * planned action) (control/closed_loop.py says why)
 

@@ -16,7 +16,7 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
-from mcplanner.control import waypoint_graph
+from mcplanner.control import step_scale, waypoint_graph
 from mcplanner.control.hierarchy import hierarchical_plan
 
 
@@ -40,8 +40,11 @@ def _padded_rows(active_rows, total):
     return np.concatenate([active_rows, np.full(size - len(active_rows), active_rows[0])])
 
 
-def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, show_progress=True, waypoints=None):
-    """`waypoints` [W, obs] raw units (control/waypoints.py), or None."""
+def run_episodes(
+    envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, show_progress=True, waypoints=None, step_pairs=None
+):
+    """`waypoints` [W, obs] raw units (control/waypoints.py), or None. `step_pairs` (a, b, k) raw units
+    (data/step_pairs.py): with planner.calibrate_steps, the critic's steps are calibrated on them."""
     norm = trained.normalizer
     waypoints_n = None if waypoints is None else norm.norm_obs(np.asarray(waypoints, np.float32))
     obs, goals = [], []
@@ -59,11 +62,17 @@ def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, s
     actions = None
     warm = None  # per env: the last decision's (coarse eps, dense eps), with planner.warm_start
     graph = to_goal = None  # [W, W] the waypoint graph's paths and [E, W] to each goal, with planner.waypoint_edge
+    knots = None
+    if pc.calibrate_steps and waypoints_n is not None and pm.critic_net is not None:
+        if step_pairs is None:
+            raise ValueError('planner.calibrate_steps needs step_pairs (data/step_pairs.ensure)')
+        a, b, k = step_pairs
+        knots = step_scale.fit(pm, trained.critic_params, (norm.norm_obs(a), norm.norm_obs(b), k))
     if waypoints_n is not None and pc.waypoint_edge > 0 and pm.critic_net is not None:
         t0 = time.perf_counter()
-        graph = waypoint_graph.graph_distances(pm, trained.critic_params, waypoints_n, pc.waypoint_edge)
+        graph = waypoint_graph.graph_distances(pm, trained.critic_params, waypoints_n, pc.waypoint_edge, knots)
         to_goal = waypoint_graph.distance_to_goals(
-            pm, trained.critic_params, waypoints_n, graph, goal_n, pc.waypoint_edge
+            pm, trained.critic_params, waypoints_n, graph, goal_n, pc.waypoint_edge, knots=knots
         )
         graph_seconds = time.perf_counter() - t0
     else:
@@ -95,6 +104,7 @@ def run_episodes(envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, s
                 waypoints=waypoints_n,
                 to_goal=None if to_goal is None else to_goal[rows],
                 graph=graph,
+                knots=knots,
             )
             if pc.warm_start:
                 if warm is None:

@@ -53,13 +53,15 @@ def hierarchical_plan(
     waypoints=None,
     to_goal=None,
     graph=None,
+    knots=None,
 ):
     """obs, goal [B, obs] normalized -> (dense Plan at stride 1, coarse Plan, coarse stride [B], subgoal [B, obs]).
     `force_stride` fixes the coarse stride instead of choosing it from the critic's distance. `warm`: the
     previous decision's (coarse eps, dense eps), each [B, H, D], as candidate 0 of each level. `waypoints`
     [W, obs] (normalized): a goal beyond reach_of(...) steps is replaced, for the coarse level, by the waypoint
     the critic picks (control/waypoints.py); `to_goal` [B, W] and `graph` [W, W]: the waypoints' graph
-    distances to each goal and to each other (control/waypoint_graph.py, with planner.waypoint_edge > 0)."""
+    distances to each goal and to each other (control/waypoint_graph.py, with planner.waypoint_edge > 0);
+    `knots`: the critic's steps calibrated to real ones (control/step_scale.py, with planner.calibrate_steps)."""
     k_coarse, k_dense = jax.random.split(rng)
     dense_span = pm.horizon - 1
     if waypoints is not None and pm.critic_net is not None:
@@ -73,6 +75,7 @@ def hierarchical_plan(
             to_goal=to_goal,
             graph=graph,
             edge=float(pc.waypoint_edge),
+            knots=knots,
         )
     else:
         distance = estimated_distance(pm, critic_params, obs, goal, max(strides))

@@ -22,29 +22,31 @@ UNCONNECTED = 1e6  # added to the direct estimate of waypoints the graph does no
 _steps_block = jax.jit(pair_steps, static_argnames=('pm',))
 
 
-def pairwise_steps(pm, critic_params, a, b, chunk=128):
-    """Critic steps [len(a), len(b)] (normalized inputs), in row chunks so memory stays at chunk * len(b)."""
+def pairwise_steps(pm, critic_params, a, b, chunk=128, knots=None):
+    """Critic steps [len(a), len(b)] (normalized inputs; real steps with `knots`), in row chunks so memory stays
+    at chunk * len(b)."""
     a = np.asarray(a, np.float32)
     pad = (-len(a)) % chunk  # one compiled shape for every chunk
     a_p = np.concatenate([a, np.repeat(a[:1], pad, axis=0)]) if pad else a
-    rows = [np.asarray(_steps_block(pm, critic_params, a_p[i : i + chunk], b)) for i in range(0, len(a_p), chunk)]
+    block = lambda i: np.asarray(_steps_block(pm, critic_params, a_p[i : i + chunk], b, knots))  # noqa: E731
+    rows = [block(i) for i in range(0, len(a_p), chunk)]
     return np.concatenate(rows)[: len(a)]
 
 
-def graph_distances(pm, critic_params, waypoints, edge):
+def graph_distances(pm, critic_params, waypoints, edge, knots=None):
     """All-pairs shortest paths [W, W] (steps) over the waypoints, joined where the critic says <= edge steps."""
-    steps = pairwise_steps(pm, critic_params, waypoints, waypoints)
+    steps = pairwise_steps(pm, critic_params, waypoints, waypoints, knots=knots)
     np.fill_diagonal(steps, np.inf)
     weights = np.where(steps <= edge, np.maximum(steps, 1e-3), np.inf)  # a zero weight would read as "no edge"
     dist = shortest_path(csgraph_from_dense(weights, null_value=np.inf), method='D', directed=True)
     return dist.astype(np.float32)
 
 
-def distance_to_goals(pm, critic_params, waypoints, paths, goals, edge, chunk=8):
+def distance_to_goals(pm, critic_params, waypoints, paths, goals, edge, chunk=8, knots=None):
     """[E, W] steps from every waypoint to each goal: the graph's path to a waypoint within `edge` steps of the
     goal, then that last hop. A waypoint with no such path ranks behind every connected one, by the critic's
     direct estimate (1e6 steps more)."""
-    direct = pairwise_steps(pm, critic_params, waypoints, goals)  # [W, E]
+    direct = pairwise_steps(pm, critic_params, waypoints, goals, knots=knots)  # [W, E]
     last = np.where(direct <= edge, direct, np.inf).T  # [E, W]
     out = np.empty_like(last)
     for i in range(0, len(last), chunk):  # min-plus product paths (x) last, a few goals at a time

@@ -13,31 +13,33 @@ along a graph of the waypoints instead of by the critic's direct estimate (contr
 import jax
 import jax.numpy as jnp
 
-from mcplanner.training.critic_update import steps_to_goal
+from mcplanner.control import step_scale
 
 FIRST_HOPS = 16  # with a graph: the nearest waypoints (within `edge`) through which a path may leave the state
 
 
-def pair_steps(pm, critic_params, a, b):
-    """[n, obs] x [m, obs] -> [n, m] the critic's steps from each row of a to each row of b (normalized)."""
+def pair_steps(pm, critic_params, a, b, knots=None):
+    """[n, obs] x [m, obs] -> [n, m] the critic's steps from each row of a to each row of b (normalized),
+    in real steps where `knots` (control/step_scale.py) are given."""
     n, m = a.shape[0], b.shape[0]
-    v = pm.critic_net.apply(critic_params, jnp.repeat(a, m, axis=0), jnp.tile(b, (n, 1)))
-    return steps_to_goal(v, pm.discount).reshape(n, m)
+    steps = step_scale.critic_steps(pm, critic_params, jnp.repeat(a, m, axis=0), jnp.tile(b, (n, 1)), knots)
+    return steps.reshape(n, m)
 
 
-def choose(pm, critic_params, obs, goal, waypoints, reach, to_goal=None, graph=None, edge=0.0):
+def choose(pm, critic_params, obs, goal, waypoints, reach, to_goal=None, graph=None, edge=0.0, knots=None):
     """obs, goal [B, obs], waypoints [W, obs] (normalized) -> (target [B, obs], its estimated steps [B]).
     The goal itself where it is within `reach` steps, else the reachable waypoint nearest the goal. With the
     waypoint graph (control/waypoint_graph.py: `to_goal` [B, W] each waypoint's path length to the goal,
     `graph` [W, W] all paths), both distances are the graph's: from the state, a first hop of at most `edge`
     steps to one of its FIRST_HOPS nearest waypoints, then the graph; the critic's direct estimate is trusted
-    only within `edge` steps. So a waypoint behind a wall is neither "reachable" nor "near the goal"."""
+    only within `edge` steps. So a waypoint behind a wall is neither "reachable" nor "near the goal".
+    `knots`: every critic estimate in real steps (control/step_scale.py), and so are `reach` and `edge`."""
     b, w = obs.shape[0], waypoints.shape[0]
 
-    d_goal = steps_to_goal(pm.critic_net.apply(critic_params, obs, goal), pm.discount)  # [B]
-    d_sw = pair_steps(pm, critic_params, obs, waypoints)  # [B, W]
+    d_goal = step_scale.critic_steps(pm, critic_params, obs, goal, knots)  # [B]
+    d_sw = pair_steps(pm, critic_params, obs, waypoints, knots)  # [B, W]
     if to_goal is None:
-        d_wg = pair_steps(pm, critic_params, waypoints, goal).T
+        d_wg = pair_steps(pm, critic_params, waypoints, goal, knots).T
     else:
         d_wg = to_goal
         neg, first = jax.lax.top_k(-jnp.where(d_sw <= edge, d_sw, jnp.inf), min(FIRST_HOPS, w))  # [B, k]

@@ -8,7 +8,7 @@ import jax
 import numpy as np
 
 from mcplanner.control.closed_loop import run_episodes
-from mcplanner.data import waypoints
+from mcplanner.data import step_pairs, waypoints
 from mcplanner.data.registry import get_spec
 from mcplanner.planners.mcplanner import planner_model
 
@@ -37,6 +37,7 @@ def evaluate(trained, tasks, episodes_per_task, seed, planner_config=None, show_
     pm = planner_model(trained)
     strides = tuple(trained.strides)
     points = waypoints.ensure(trained.workdir, trained.dataset, pc.waypoints) if pc.waypoints > 0 else None
+    pairs = step_pairs.ensure(trained.workdir, trained.dataset) if points is not None and pc.calibrate_steps else None
     log = run_episodes(
         envs,
         resets,
@@ -48,6 +49,7 @@ def evaluate(trained, tasks, episodes_per_task, seed, planner_config=None, show_
         spec.eval_max_steps,
         show_progress,
         waypoints=points,
+        step_pairs=pairs,
     )
     for env in envs:
         env.close()

@@ -9,7 +9,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mcplanner import hardware
-from mcplanner.data import files, waypoints
+from mcplanner.data import files, step_pairs, waypoints
 from mcplanner.data.sampler import GoalSampler, WindowSampler
 from mcplanner.errors import UserError
 from mcplanner.gctm.model import make_gctm
@@ -62,6 +62,10 @@ def train(
     normalizer = sampler.normalizer
     if waypoints.load(workdir) is None:  # drawn once per run; planning routes far goals through them
         waypoints.save(workdir, waypoints.draw(train_arrays['observations'], waypoints.COUNT, config.train.seed))
+    if step_pairs.load(workdir) is None:  # for the critic's step calibration (control/step_scale.py)
+        step_pairs.save(
+            workdir, step_pairs.draw(train_arrays['observations'], train_arrays['terminals'], seed=config.train.seed)
+        )
     try:
         val_sampler = WindowSampler(
             val_arrays['observations'],

@@ -1,0 +1,61 @@
+"""Pairs of training states a known number of steps apart inside one episode (RUN/step_pairs.npz), from which
+control/step_scale.py calibrates the critic's steps to real environment steps. Saved with the run, like its
+waypoints, so that planning needs no dataset files; older runs draw them from the dataset on first use."""
+
+import os
+
+import numpy as np
+
+from mcplanner.errors import UserError
+from mcplanner.storage import atomic_path
+
+FILE = 'step_pairs.npz'
+OFFSETS = (1, 2, 4, 8, 16, 31)  # short range, where an expert's k steps are close to the shortest path
+PER_OFFSET = 512
+
+
+def draw(observations, terminals, offsets=OFFSETS, per_offset=PER_OFFSET, seed=0):
+    """(a [P, obs], b [P, obs], k [P]): b is k steps after a in the same episode (raw units)."""
+    obs = np.asarray(observations, np.float32)
+    episode = np.concatenate([[0], np.cumsum(np.asarray(terminals, bool)[:-1])])  # episode id of every row
+    rng = np.random.default_rng(seed)
+    a, b, k = [], [], []
+    for off in offsets:
+        if len(obs) <= off:
+            continue
+        i = rng.integers(0, len(obs) - off, 4 * per_offset)
+        i = i[episode[i] == episode[i + off]][:per_offset]
+        a.append(obs[i]), b.append(obs[i + off]), k.append(np.full(len(i), off, np.int32))
+    if not a or not sum(len(x) for x in a):
+        raise UserError(f'no episode is longer than {min(offsets)} steps; step pairs need longer episodes')
+    return np.concatenate(a), np.concatenate(b), np.concatenate(k)
+
+
+def save(workdir, pairs):
+    a, b, k = pairs
+    with atomic_path(os.path.join(workdir, FILE)) as tmp:
+        with open(tmp, 'wb') as f:
+            np.savez(f, a=np.asarray(a, np.float32), b=np.asarray(b, np.float32), k=np.asarray(k, np.int32))
+
+
+def load(workdir):
+    """The run's (a, b, k), or None when it has none (trained before they existed)."""
+    path = os.path.join(workdir, FILE)
+    if not os.path.exists(path):
+        return None
+    try:
+        with np.load(path) as z:
+            return np.asarray(z['a']), np.asarray(z['b']), np.asarray(z['k'])
+    except (OSError, KeyError, ValueError) as e:
+        raise UserError(f'{path} is unreadable ({e}); delete it and rerun the command to draw it again') from e
+
+
+def ensure(workdir, dataset, dataset_dir=None, seed=0):
+    pairs = load(workdir)
+    if pairs is None:
+        from mcplanner.data import files
+
+        train, _ = files.load_pair(dataset, dataset_dir)
+        pairs = draw(train['observations'], train['terminals'], seed=seed)
+        save(workdir, pairs)
+    return pairs

@@ -1,0 +1,94 @@
+"""The critic's steps calibrated to real steps: the stored step pairs, the fitted map, and its use by the choice."""
+
+import dataclasses
+import os
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mcplanner.control import step_scale
+from mcplanner.control import waypoints as choice
+from mcplanner.data import step_pairs
+from mcplanner.errors import UserError
+from mcplanner.planners.mcplanner import PlannerModel
+
+GAMMA = 0.99
+
+
+@dataclasses.dataclass(frozen=True)
+class StillGCTM:
+    def G(self, params, x, t, s, cond):
+        return x
+
+
+@dataclasses.dataclass(frozen=True)
+class LinearCritic:
+    """steps_to_goal(V(s, g)) = 10 ||s - g|| exactly."""
+
+    def apply(self, params, s, g):
+        d = 10.0 * jnp.linalg.norm(s - g, axis=-1)
+        return -(1.0 - GAMMA**d) / (1.0 - GAMMA)
+
+
+@dataclasses.dataclass(frozen=True)
+class SquareCritic:
+    """An optimistic-then-pessimistic critic: steps_to_goal(V(s, g)) = ||s - g||^2 exactly."""
+
+    def apply(self, params, s, g):
+        d = jnp.sum((s - g) ** 2, axis=-1)
+        return -(1.0 - GAMMA**d) / (1.0 - GAMMA)
+
+
+PM = PlannerModel(gctm=StillGCTM(), critic_net=LinearCritic(), obs_dim=2, act_dim=1, horizon=8, discount=GAMMA)
+SQ = PlannerModel(gctm=StillGCTM(), critic_net=SquareCritic(), obs_dim=1, act_dim=1, horizon=8, discount=GAMMA)
+
+
+def test_pairs_are_k_steps_apart_inside_one_episode():
+    obs = np.repeat(np.arange(100, dtype=np.float32)[:, None], 2, axis=1)  # row i holds (i, i)
+    terminals = (np.arange(100) % 10 == 9).astype(np.float32)  # ten episodes of ten steps
+    a, b, k = step_pairs.draw(obs, terminals, offsets=(1, 4, 16), per_offset=50, seed=0)
+    np.testing.assert_array_equal(b[:, 0] - a[:, 0], k)
+    np.testing.assert_array_equal(a[:, 0] // 10, b[:, 0] // 10)  # never across an episode's end
+    assert set(np.unique(k)) == {1, 4}  # 16 steps fit in no ten-step episode
+    with pytest.raises(UserError, match='longer episodes'):
+        step_pairs.draw(obs, terminals, offsets=(16,))
+
+
+def test_fit_puts_each_offsets_median_on_its_offset_and_apply_interpolates():
+    k = np.repeat(np.array([1, 2, 4, 8], np.int32), 3)
+    a = np.zeros((len(k), 1), np.float32)
+    b = k[:, None].astype(np.float32)  # the critic says k^2 steps for a pair k apart
+    xp, fp = step_scale.fit(SQ, None, (a, b, k))
+    np.testing.assert_allclose(xp, [1, 4, 16, 64], rtol=1e-3)
+    np.testing.assert_allclose(fp, [1, 2, 4, 8])
+    got = step_scale.apply(jnp.array([0.25, 4.0, 9.0, 100.0]), (xp, fp))
+    # below the first knot: 1; a knot: its offset; between 4 and 16: linear; beyond 64: one to one after 8.
+    np.testing.assert_allclose(got, [1.0, 2.0, 2.0 + 5.0 / 12.0 * 2.0, 8.0 + 36.0], rtol=1e-3)
+    assert step_scale.apply(jnp.array([3.0]), None)[0] == 3.0
+
+
+def test_reach_is_in_real_steps_once_calibrated():
+    points = jnp.array([[1.0, 0.0], [2.0, 0.0]])  # the critic: 10 and 20 steps from the origin
+    goal, obs = jnp.array([[6.0, 0.0]]), jnp.zeros((1, 2))
+    target, dist = choice.choose(PM, None, obs, goal, points, reach=30.0)
+    np.testing.assert_allclose(target[0], [2.0, 0.0], atol=1e-6)
+    double = (jnp.array([0.0, 100.0]), jnp.array([0.0, 200.0]))  # real steps = twice the critic's
+    target, dist = choice.choose(PM, None, obs, goal, points, reach=30.0, knots=double)
+    np.testing.assert_allclose(target[0], [1.0, 0.0], atol=1e-6)  # [2, 0] is now 40 real steps away
+    np.testing.assert_allclose(dist[0], 20.0, rtol=1e-3)
+
+
+def test_training_stores_step_pairs_and_ensure_redraws_them(tiny_run, data_dir, tmp_path):
+    a, b, k = step_pairs.load(tiny_run)
+    assert a.shape == b.shape and a.shape[0] == k.shape[0] > 0
+    assert set(np.unique(k)) <= set(step_pairs.OFFSETS)
+    old = str(tmp_path / 'old_run')  # a run trained before step pairs existed
+    os.makedirs(old)
+    assert step_pairs.load(old) is None
+    a2, _, k2 = step_pairs.ensure(old, 'pointmaze-medium-navigate-v0', data_dir)
+    assert os.path.exists(os.path.join(old, step_pairs.FILE)) and len(a2) == len(k2) > 0
+    with open(os.path.join(old, step_pairs.FILE), 'wb') as f:
+        f.write(b'not an npz')
+    with pytest.raises(UserError, match='unreadable'):
+        step_pairs.load(old)
