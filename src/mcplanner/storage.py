@@ -6,6 +6,10 @@ import os
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
+from mcplanner.errors import UserError
+
 
 @contextlib.contextmanager
 def atomic_path(path):
@@ -33,3 +37,20 @@ def write_json(path, obj):
 def write_text(path, text):
     with atomic_path(path) as tmp:
         tmp.write_text(text)
+
+
+def write_npz(path, **arrays):
+    with atomic_path(path) as tmp:
+        with open(tmp, 'wb') as f:
+            np.savez(f, **arrays)
+
+
+def read_npz(path, keys):
+    """The named arrays of an .npz file, or None when it does not exist; an unreadable file is a UserError."""
+    if not os.path.exists(path):
+        return None
+    try:
+        with np.load(path) as z:
+            return [np.asarray(z[k]) for k in keys]
+    except (OSError, KeyError, ValueError) as e:
+        raise UserError(f'{path} is unreadable ({e}); delete it and rerun the command to draw it again') from e

@@ -7,7 +7,7 @@ import os
 import numpy as np
 
 from mcplanner.errors import UserError
-from mcplanner.storage import atomic_path
+from mcplanner.storage import read_npz, write_npz
 
 FILE = 'step_pairs.npz'
 OFFSETS = (1, 2, 4, 8, 16, 31)  # short range, where an expert's k steps are close to the shortest path
@@ -33,21 +33,15 @@ def draw(observations, terminals, offsets=OFFSETS, per_offset=PER_OFFSET, seed=0
 
 def save(workdir, pairs):
     a, b, k = pairs
-    with atomic_path(os.path.join(workdir, FILE)) as tmp:
-        with open(tmp, 'wb') as f:
-            np.savez(f, a=np.asarray(a, np.float32), b=np.asarray(b, np.float32), k=np.asarray(k, np.int32))
+    write_npz(
+        os.path.join(workdir, FILE), a=np.asarray(a, np.float32), b=np.asarray(b, np.float32), k=np.asarray(k, np.int32)
+    )
 
 
 def load(workdir):
     """The run's (a, b, k), or None when it has none (trained before they existed)."""
-    path = os.path.join(workdir, FILE)
-    if not os.path.exists(path):
-        return None
-    try:
-        with np.load(path) as z:
-            return np.asarray(z['a']), np.asarray(z['b']), np.asarray(z['k'])
-    except (OSError, KeyError, ValueError) as e:
-        raise UserError(f'{path} is unreadable ({e}); delete it and rerun the command to draw it again') from e
+    arrays = read_npz(os.path.join(workdir, FILE), ['a', 'b', 'k'])
+    return None if arrays is None else tuple(arrays)
 
 
 def ensure(workdir, dataset, dataset_dir=None, seed=0):

@@ -6,8 +6,7 @@ import os
 
 import numpy as np
 
-from mcplanner.errors import UserError
-from mcplanner.storage import atomic_path
+from mcplanner.storage import read_npz, write_npz
 
 FILE = 'waypoints.npz'
 COUNT = 4096  # drawn at training time; planner.waypoints takes the first W
@@ -21,21 +20,13 @@ def draw(observations, count, seed=0):
 
 
 def save(workdir, states):
-    with atomic_path(os.path.join(workdir, FILE)) as tmp:
-        with open(tmp, 'wb') as f:
-            np.savez(f, states=np.asarray(states, np.float32))
+    write_npz(os.path.join(workdir, FILE), states=np.asarray(states, np.float32))
 
 
 def load(workdir):
     """The run's waypoints [W, obs] in raw units, or None when the run has none (trained before they existed)."""
-    path = os.path.join(workdir, FILE)
-    if not os.path.exists(path):
-        return None
-    try:
-        with np.load(path) as z:
-            return np.asarray(z['states'], np.float32)
-    except (OSError, KeyError, ValueError) as e:
-        raise UserError(f'{path} is unreadable ({e}); delete it and rerun the command to draw it again') from e
+    arrays = read_npz(os.path.join(workdir, FILE), ['states'])
+    return None if arrays is None else arrays[0].astype(np.float32)
 
 
 def ensure(workdir, dataset, count, dataset_dir=None, seed=0):
