@@ -5,7 +5,7 @@ dense plans, whose actions are executed in order until the next call. Finished e
 
 planner.action_gain scales the planned actions before the env's clip to its action box. A generative model
 conditioned only on (start, goal) averages the data's actions over the paths it cannot tell apart, so its
-actions come out shorter than the data's (|a| 0.75 against 0.94 on PointMaze windows, docs/RESULTS.md) and the
+actions come out shorter than the data's (|a| 0.79 against 0.96 on PointMaze windows, docs/RESULTS.md) and the
 agent moves slower than the expert it learned from; a gain > 1 restores the data's speed. Default 1: off.
 """
 
