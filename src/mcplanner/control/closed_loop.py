@@ -6,7 +6,8 @@ dense plans, whose actions are executed in order until the next call. Finished e
 planner.action_gain scales the planned actions before the env's clip to its action box. A generative model
 conditioned only on (start, goal) averages the data's actions over the paths it cannot tell apart, so its
 actions come out shorter than the data's (|a| 0.79 against 0.96 on PointMaze windows, docs/RESULTS.md) and the
-agent moves slower than the expert it learned from; a gain > 1 restores the data's speed. Default 1: off.
+agent moves slower than the expert it learned from. A gain > 1 restores the data's speed but did not raise
+success (docs/RESULTS.md): default 1, off.
 """
 
 import dataclasses

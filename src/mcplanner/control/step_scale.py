@@ -1,7 +1,7 @@
 """The critic's steps in real environment steps, for the waypoint graph's edges and reach.
 
 The expectile critic is optimistic, most at short range: on PointMaze medium it puts states 2 / 4 / 8 steps
-apart in one episode at 0.4 / 1.2 / 3.8 steps (docs/RESULTS.md). The waypoint graph sums such short hops, so its
+apart in one episode at 0.37 / 1.22 / 3.88 steps (docs/RESULTS.md). The waypoint graph sums such short hops, so its
 path lengths come out a third to a quarter of real ones and shortest paths prefer chains of tiny hops. A
 monotone map fitted on the run's step pairs (data/step_pairs.py) fixes the unit: knot j is (the critic's median
 steps over pairs k_j apart, k_j); between knots it interpolates, beyond the last it adds steps one to one, below
