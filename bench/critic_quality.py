@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from mcplanner import hardware
-from mcplanner.data import files
+from mcplanner.data import files, step_pairs
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.evaluation.protocol import make_eval_env
 from mcplanner.storage import write_json
@@ -65,19 +65,14 @@ def greedy_success(geo, distance_fn, si, gi):
     return float(reached.mean())
 
 
-def scale_along_episodes(tm, offsets, rng, dataset_dir=None, pairs=4000):
-    """{k: the critic's median steps between training states k steps apart in one episode}."""
+def scale_along_episodes(tm, offsets, seed, dataset_dir=None, pairs=4000):
+    """{k: the critic's median steps between training states k steps apart in one episode}, on pairs drawn as
+    a run's stored step pairs are (data/step_pairs.py)."""
     train, _ = files.load_pair(tm.dataset, dataset_dir)
-    obs, ends = np.asarray(train['observations'], np.float32), np.asarray(train['terminals'])
-    episode = np.concatenate([[0], np.cumsum(ends[:-1])])  # episode id of every row
-    out = {}
-    for k in offsets:
-        i = rng.integers(0, len(obs) - k, pairs)
-        i = i[episode[i] == episode[i + k]]
-        s, g = (jnp.asarray(tm.normalizer.norm_obs(obs[j])) for j in (i, i + k))
-        v = tm.critic_net.apply(tm.critic_params, s, g)
-        out[str(k)] = float(np.median(np.asarray(steps_to_goal(v, tm.config.critic.discount))))
-    return out
+    a, b, k = step_pairs.draw(train['observations'], train['terminals'], offsets, per_offset=pairs, seed=seed)
+    v = tm.critic_net.apply(tm.critic_params, *(jnp.asarray(tm.normalizer.norm_obs(x)) for x in (a, b)))
+    steps = np.asarray(steps_to_goal(v, tm.config.critic.discount))
+    return {str(off): float(np.median(steps[k == off])) for off in np.unique(k)}
 
 
 def main():
@@ -117,7 +112,7 @@ def main():
 
     d = critic_distance(s_xy, g_xy)
     pairs = min(args.pairs, 1000)
-    along = scale_along_episodes(tm, args.offsets, rng, args.dataset_dir)
+    along = scale_along_episodes(tm, args.offsets, args.seed, args.dataset_dir)
     out = {
         'checkpoint': args.checkpoint,
         'dataset': tm.dataset,

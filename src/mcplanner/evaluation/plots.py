@@ -9,6 +9,14 @@ import numpy as np  # noqa: E402
 from mcplanner.storage import atomic_path  # noqa: E402
 
 
+def _save(fig, path):
+    """Write the figure as PNG atomically and free it."""
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format='png', dpi=110)
+    plt.close(fig)
+
+
 def draw_maze(ax, geometry):
     m = geometry.maze_map
     u = geometry.unit
@@ -39,10 +47,7 @@ def plot_plan(path, geometry, start, goal, coarse=None, dense=None, executed=Non
     ax.plot(*goal[:2], '*', color='tab:red', ms=14, label='goal')
     ax.legend(loc='upper right', fontsize=7, framealpha=0.8)
     ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format='png', dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_episodes(path, geometry, paths, goals, success, title=''):
@@ -59,10 +64,7 @@ def plot_episodes(path, geometry, paths, goals, success, title=''):
     ax.plot(*goals[0][:2], '*', color='tab:blue', ms=14, label='goal (first episode)')
     ax.legend(loc='upper right', fontsize=7, framealpha=0.8)
     ax.set_title(f'{title}: {int(np.sum(success))} of {len(paths)} succeed', fontsize=9)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format='png', dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_success_bars(path, per_task, title=''):
@@ -74,7 +76,4 @@ def plot_success_bars(path, per_task, title=''):
     ax.set_ylim(0, 100)
     ax.set_ylabel('success %')
     ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format='png', dpi=110)
-    plt.close(fig)
+    _save(fig, path)
