@@ -11,7 +11,9 @@ each start cell, always to the free neighbour (or stays) whose centre the critic
 closest to the goal cell's centre, and counts the pairs that reach the goal within 2 x BFS + 2 moves: whether
 the critic alone could steer around the walls. "Scale along episodes" is the critic's median d(s_t, s_{t+k}) for
 states k steps apart inside one training episode (k real steps, an upper bound of the shortest path): the
-waypoint graph sums such short-range estimates, so their ratio to k is the graph's unit in real steps.
+waypoint graph sums such short-range estimates, so their ratio to k is the graph's unit in real steps. It is
+reported over all pairs and over the pairs where the expert moved (data/step_pairs.moving: stitch episodes hover
+at their goal for most of their 201 steps).
 """
 
 import argparse
@@ -66,13 +68,18 @@ def greedy_success(geo, distance_fn, si, gi):
 
 
 def scale_along_episodes(tm, offsets, seed, dataset_dir=None, pairs=4000):
-    """{k: the critic's median steps between training states k steps apart in one episode}, on pairs drawn as
-    a run's stored step pairs are (data/step_pairs.py)."""
+    """({k: the critic's median steps between training states k steps apart in one episode}, the same over the
+    pairs where the expert moved (step_pairs.moving, what calibration uses)), on pairs drawn as a run's stored
+    step pairs are (data/step_pairs.py)."""
     train, _ = files.load_pair(tm.dataset, dataset_dir)
-    a, b, k = step_pairs.draw(train['observations'], train['terminals'], offsets, per_offset=pairs, seed=seed)
-    v = tm.critic_net.apply(tm.critic_params, *(jnp.asarray(tm.normalizer.norm_obs(x)) for x in (a, b)))
-    steps = np.asarray(steps_to_goal(v, tm.config.critic.discount))
-    return {str(off): float(np.median(steps[k == off])) for off in np.unique(k)}
+    drawn = step_pairs.draw(train['observations'], train['terminals'], offsets, per_offset=pairs, seed=seed)
+
+    def medians(a, b, k):
+        v = tm.critic_net.apply(tm.critic_params, *(jnp.asarray(tm.normalizer.norm_obs(x)) for x in (a, b)))
+        steps = np.asarray(steps_to_goal(v, tm.config.critic.discount))
+        return {str(off): float(np.median(steps[k == off])) for off in np.unique(k)}
+
+    return medians(*drawn), medians(*step_pairs.moving(drawn))
 
 
 def main():
@@ -112,7 +119,7 @@ def main():
 
     d = critic_distance(s_xy, g_xy)
     pairs = min(args.pairs, 1000)
-    along = scale_along_episodes(tm, args.offsets, args.seed, args.dataset_dir)
+    along, along_moving = scale_along_episodes(tm, args.offsets, args.seed, args.dataset_dir)
     out = {
         'checkpoint': args.checkpoint,
         'dataset': tm.dataset,
@@ -130,6 +137,7 @@ def main():
             geo, lambda a, b: np.linalg.norm(a - b, axis=-1), si[:pairs], gi[:pairs]
         ),
         'critic_steps_at_episode_offsets': along,
+        'critic_steps_at_episode_offsets_moving': along_moving,
         'hardware': hardware.describe(),
         'command': 'python bench/critic_quality.py ' + ' '.join(sys.argv[1:]),
     }

@@ -55,6 +55,17 @@ def test_pairs_are_k_steps_apart_inside_one_episode():
         step_pairs.draw(obs, terminals, offsets=(16,))
 
 
+def test_moving_drops_the_pairs_where_the_expert_hovers():
+    k = np.repeat(np.array([4, 16], np.int32), 4)
+    a = np.zeros((8, 2), np.float32)
+    moved = np.array([0.1, 2.0, 3.0, 4.0, 0.5, 6.0, 7.0, 8.0], np.float32)  # per offset: one hovering pair
+    b = np.stack([moved, np.zeros(8, np.float32)], axis=1)
+    a2, b2, k2 = step_pairs.moving((a, b, k), share=0.5, quantile=1.0)  # keep >= half of each offset's largest
+    np.testing.assert_array_equal(b2[:, 0], [2.0, 3.0, 4.0, 6.0, 7.0, 8.0])
+    np.testing.assert_array_equal(k2, [4, 4, 4, 16, 16, 16])
+    assert a2.shape == (6, 2)
+
+
 def test_fit_puts_each_offsets_median_on_its_offset_and_apply_interpolates():
     k = np.repeat(np.array([1, 2, 4, 8], np.int32), 3)
     a = np.zeros((len(k), 1), np.float32)

@@ -19,6 +19,7 @@ from tqdm import tqdm
 
 from mcplanner.control import step_scale, waypoint_graph
 from mcplanner.control.hierarchy import hierarchical_plan
+from mcplanner.data.step_pairs import moving as moving_pairs
 
 
 @dataclasses.dataclass
@@ -67,7 +68,7 @@ def run_episodes(
     if pc.calibrate_steps and waypoints_n is not None and pm.critic_net is not None:
         if step_pairs is None:
             raise ValueError('planner.calibrate_steps needs step_pairs (data/step_pairs.ensure)')
-        a, b, k = step_pairs
+        a, b, k = moving_pairs(step_pairs)  # hovering pairs would inflate the unit (stitch)
         knots = step_scale.fit(pm, trained.critic_params, (norm.norm_obs(a), norm.norm_obs(b), k))
     if waypoints_n is not None and pc.waypoint_edge > 0 and pm.critic_net is not None:
         t0 = time.perf_counter()

@@ -31,6 +31,23 @@ def draw(observations, terminals, offsets=OFFSETS, per_offset=PER_OFFSET, seed=0
     return np.concatenate(a), np.concatenate(b), np.concatenate(k)
 
 
+def moving(pairs, share=0.5, quantile=0.9):
+    """The pairs whose xy moved at least `share` of the `quantile` displacement of their offset.
+
+    A pair k steps apart says "reachable in k steps", close to the shortest path only while the expert moves.
+    Stitch episodes (OGBench: a goal 4 cells away, 201 steps) reach their goal in ~80 steps and hover there for
+    the rest: on pointmaze-large-stitch 60% of the pairs 31 steps apart are under 0.5 apart, so all-pair medians
+    put the critic's 0.6 steps at 31 real steps. Relative to each offset's own spread, so no unit is assumed.
+    """
+    a, b, k = pairs
+    moved = np.linalg.norm(np.asarray(a)[:, :2] - np.asarray(b)[:, :2], axis=1)
+    keep = np.zeros(len(k), bool)
+    for off in np.unique(k):
+        at = k == off
+        keep |= at & (moved >= share * np.quantile(moved[at], quantile))
+    return a[keep], b[keep], k[keep]
+
+
 def save(workdir, pairs):
     a, b, k = pairs
     write_npz(
