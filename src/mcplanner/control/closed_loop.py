@@ -121,6 +121,7 @@ def run_episodes(
             if first_plan is None:
                 first_plan = {
                     'dense': norm.denorm_obs(np.asarray(dense.states)),
+                    'dense_actions': actions.copy(),
                     'coarse': norm.denorm_obs(np.asarray(coarse.states)),
                     'subgoal': norm.denorm_obs(np.asarray(subgoal)),
                     'stride': np.asarray(stride),

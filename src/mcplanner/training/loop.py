@@ -143,7 +143,7 @@ def train(
     )
     for step in range(start_step, end):
         n = num_steps(step, tc.n0, tc.double_every, tc.n_max)
-        wb = sampler.sample(batch_rng(tc.seed, step, 0), tc.batch_size)
+        wb = sampler.sample(batch_rng(tc.seed, step, 0), tc.batch_size, tc.arrive_prob)
         gb = goals.sample(batch_rng(tc.seed, step, 1), tc.batch_size)
         state, metrics = update(state, _as_jax(wb), _as_jax(gb), tx=tx, critic_config=config.critic, n=n, **static)
         window_steps += 1
