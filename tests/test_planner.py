@@ -192,3 +192,35 @@ def test_unknown_endpoint_is_refused():
 
     with pytest.raises(UserError, match='planner.endpoint is one of chain, jump'):
         configs.load('cpu', {'planner.endpoint': 'direct'})
+
+
+def test_progress_scores_the_value_where_the_executed_part_ends():
+    from mcplanner.configs import PlannerConfig
+    from mcplanner.planners.mcplanner import critic_feasibility
+
+    pm = PlannerModel(gctm=ToyGCTM(), critic_net=EuclidCritic(), obs_dim=2, act_dim=1, horizon=6, discount=0.99)
+    params = {'w': jnp.float32(0.8)}
+    start, goal = jnp.zeros((3, 2)), jnp.ones((3, 2))
+    pc = PlannerConfig(num_candidates=8, top_m=2, refine_steps=1, beta=10.0, replan_every=2)
+    args = (pm, params, None, start, goal, jnp.ones(3, jnp.int32), jax.random.PRNGKey(0))
+    p = plan(*args, pc=pc, sigma=0.5, progress_at=2)
+    expect = critic_feasibility(pm, None, p.states) - np.linalg.norm(np.asarray(p.states)[:, 2] - 1.0, axis=-1)
+    np.testing.assert_allclose(p.value, expect, rtol=1e-5)
+    np.testing.assert_allclose(p.score, p.terminal_error - 10.0 * expect, rtol=1e-5)
+    np.testing.assert_allclose(p.score, p.candidate_scores.min(1), rtol=1e-6)
+    hops = plan(*args, pc=pc, sigma=0.5)
+    np.testing.assert_allclose(hops.value, critic_feasibility(pm, None, hops.states), rtol=1e-5)
+    # planner.dense_value=progress hands the dense level keyframe replan_every (2 here) to score at.
+    dense, *_ = hierarchical_plan(
+        pm,
+        params,
+        None,
+        start,
+        goal,
+        jax.random.PRNGKey(1),
+        pc=dataclasses.replace(pc, dense_value='progress'),
+        sigma=0.5,
+        strides=(1,),
+    )
+    at2 = critic_feasibility(pm, None, dense.states) - np.linalg.norm(np.asarray(dense.states)[:, 2] - 1.0, axis=-1)
+    np.testing.assert_allclose(dense.value, at2, rtol=1e-5)

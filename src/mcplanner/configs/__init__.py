@@ -75,6 +75,7 @@ class PlannerConfig:
     refine_lr: float = 0.05  # step size on eps (in units of the latent's std)
     beta: float = 0.1  # weight of the critic's value in the score
     coarse_value: str = 'hops'  # the coarse plan's critic value: 'hops' (feasibility) or 'subgoal' (through it)
+    dense_value: str = 'hops'  # the dense plan's: 'hops', or 'progress' (+ V where the executed part ends)
     coarse_times: tuple = (0.8, 0.6, 0.4, 0.2, 0.0)  # K = 5 coarse queries t_k (Eq. 16)
     endpoint: str = 'chain'  # the scored plan: 'chain' (Alg. 2's last interval) or 'jump' (G(x1, 1, 0), one call)
     fine_per_interval: int = 2  # fine times per coarse interval (Eq. 17)
@@ -110,7 +111,11 @@ class Config:
 NAMED = ('paper', 'cpu', 'tiny')
 
 
-CHOICES = {'planner.coarse_value': ('hops', 'subgoal'), 'planner.endpoint': ('chain', 'jump')}
+CHOICES = {
+    'planner.coarse_value': ('hops', 'subgoal'),
+    'planner.dense_value': ('hops', 'progress'),
+    'planner.endpoint': ('chain', 'jump'),
+}
 
 
 def _coerce(current, value, key):

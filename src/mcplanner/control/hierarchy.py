@@ -105,5 +105,6 @@ def hierarchical_plan(
         sigma=sigma,
         with_hierarchy=False,
         warm=warm_dense,
+        progress_at=min(pc.replan_every, pm.horizon - 1) if pc.dense_value == 'progress' else 0,
     )
     return dense, coarse, stride, subgoal

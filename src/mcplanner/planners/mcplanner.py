@@ -109,23 +109,46 @@ def critic_via_keyframe(pm, critic_params, states, start, goal, index):
     return pm.critic_net.apply(critic_params, start, key) + pm.critic_net.apply(critic_params, key, goal)
 
 
-def _score(pm, critic_params, plans, start, goal, beta, value_at):
+def critic_progress(pm, critic_params, states, goal, index):
+    """V(tau_j, goal) for the static keyframe j = index of plans [M, H, obs] (0 without a critic)."""
+    if pm.critic_net is None:
+        return jnp.zeros(states.shape[0])
+    return pm.critic_net.apply(critic_params, states[:, index], goal)
+
+
+def _score(pm, critic_params, plans, start, goal, beta, value_at, progress_at=0):
     states = plans[..., : pm.obs_dim]
     err = jnp.sum((states[:, -1] - goal) ** 2, axis=-1)
     if value_at is None:
         value = critic_feasibility(pm, critic_params, states)
     else:
         value = critic_via_keyframe(pm, critic_params, states, start, goal, value_at)
+    if progress_at > 0:
+        value = value + critic_progress(pm, critic_params, states, goal, progress_at)
     return err - beta * value, err, value
 
 
-@functools.partial(jax.jit, static_argnames=('pm', 'pc', 'sigma', 'with_hierarchy'))
+@functools.partial(jax.jit, static_argnames=('pm', 'pc', 'sigma', 'with_hierarchy', 'progress_at'))
 def plan(
-    pm, params, critic_params, start, goal, stride, rng, *, pc, sigma, with_hierarchy=True, value_at=None, warm=None
+    pm,
+    params,
+    critic_params,
+    start,
+    goal,
+    stride,
+    rng,
+    *,
+    pc,
+    sigma,
+    with_hierarchy=True,
+    value_at=None,
+    warm=None,
+    progress_at=0,
 ):
     """Batched planning: start, goal [B, obs] (normalized), stride [B] int -> Plan. `pc`: PlannerConfig.
     Without `with_hierarchy`, coarse_states are left as zeros (the dense level of control needs no pictures).
     `value_at` [B] int: score the critic's value through that keyframe instead of the hops' feasibility.
+    `progress_at` j > 0 (static): add V(tau_j, goal), the value where the executed part of the plan ends.
     `warm` [B, H, D]: a latent that replaces candidate 0 (the previous decision's, so that replanning can keep
     a plan that still scores best instead of redrawing it)."""
     b, n = start.shape[0], pc.num_candidates
@@ -141,7 +164,9 @@ def plan(
     goal_n, start_n = jnp.repeat(goal, n, axis=0), jnp.repeat(start, n, axis=0)
     at_n = None if value_at is None else jnp.repeat(value_at, n, axis=0)
     plans = final_plan(pm, params, base_n + eps.reshape(b * n, pm.horizon, d), cond_n, coarse, pc.endpoint)
-    score, err, value = (a.reshape(b, n) for a in _score(pm, critic_params, plans, start_n, goal_n, pc.beta, at_n))
+    score, err, value = (
+        a.reshape(b, n) for a in _score(pm, critic_params, plans, start_n, goal_n, pc.beta, at_n, progress_at)
+    )
     plans = plans.reshape(b, n, pm.horizon, d)
 
     m = min(pc.top_m, n)
@@ -160,7 +185,7 @@ def plan(
             eps_top = eps_top - pc.refine_lr * jax.grad(terminal_error)(eps_top)
         ref_plans = final_plan(pm, params, base_m + eps_top.reshape(b * m, pm.horizon, d), cond_m, coarse, pc.endpoint)
         r_score, r_err, r_value = (
-            a.reshape(b, m) for a in _score(pm, critic_params, ref_plans, start_m, goal_m, pc.beta, at_m)
+            a.reshape(b, m) for a in _score(pm, critic_params, ref_plans, start_m, goal_m, pc.beta, at_m, progress_at)
         )
         # A refined candidate replaces its original only where it scores better: a too-large step never hurts.
         better = r_score < jnp.take_along_axis(score, top, axis=1)  # [B, m]
