@@ -5,10 +5,11 @@ action over the k steps that follow it (for k = 1, the executed action). Its sta
 last state (hindsight relabelling). All sampling is vectorized: one numpy gather per batch.
 
 Arrival windows (`arrive_prob` > 0, not in the paper): a share of the windows stops at a random keyframe j and
-holds there (states j.. = s_j, actions j.. = 0), so that a goal nearer than the window's span is in the data.
-Without them, navigate data has almost no 31-step window that covers less than a cell (the expert gets a new
-goal on arrival), so a plan to a goal 1 cell away is out of distribution: the closed loop wanders beside the
-goal (docs/RESULTS.md). Holding by zero actions is exact in PointMaze, where one step moves 0.2 a.
+holds there (states j.. = s_j, actions j.. = 0), so that a goal nearer than the window's span is in the data:
+navigate data has almost no 31-step window that covers less than a cell (the expert gets a new goal on
+arrival). Holding by zero actions is exact in PointMaze, where one step moves 0.2 a. Measured on
+medium-navigate, it changed short-range success little (docs/RESULTS.md, "the last mile"); scoring the dense
+plan by progress (planner.dense_value) is what fixed it. Off in both configs.
 """
 
 import dataclasses

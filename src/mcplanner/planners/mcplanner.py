@@ -12,7 +12,9 @@ For B queries (start, goal, stride) and N latent codes each:
      feasibility of its consecutive keyframes (mean of V(tau_j, tau_{j+1}), about -stride where a step is
      feasible, far lower through a wall); given `value_at` = j, the value of passing through keyframe j,
      V(start, tau_j) + V(tau_j, goal) (minus the estimated steps of start -> tau_j -> goal), which ranks the
-     subgoal that the hierarchy will actually use.
+     subgoal that the hierarchy will actually use. With `progress_at` = j (the dense level with
+     planner.dense_value = 'progress'), V(tau_j, goal) is added: where the executed part of the plan ends, so
+     that a candidate that moves beats one that dawdles to the same endpoint.
   5. The top m are refined by r gradient steps on eps through G (jax.grad of the terminal error), rescored
      (a refined candidate is kept where it scores better than its original), and the best of all N is returned.
 Everything here works in normalized coordinates.
