@@ -14,16 +14,12 @@ cell: the executed path and the first dense plan.
 import argparse
 import sys
 
-import jax
 import numpy as np
 
 from mcplanner import hardware
 from mcplanner.configs import apply_overrides, parse_overrides
-from mcplanner.control.closed_loop import run_episodes
-from mcplanner.data import step_pairs, waypoints
 from mcplanner.data.maze_geometry import MazeGeometry
-from mcplanner.evaluation.protocol import make_eval_env
-from mcplanner.planners.mcplanner import planner_model
+from mcplanner.evaluation.protocol import make_eval_env, run_planned_episodes
 from mcplanner.storage import write_json
 from mcplanner.training.components import load_trained
 
@@ -48,7 +44,7 @@ def plot(path, geometry, log, count=8):
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    from mcplanner.evaluation.plots import _save, draw_maze
+    from mcplanner.evaluation.plots import draw_maze, save_png
 
     fig, axes = plt.subplots(2, count // 2, figsize=(4 * count // 2, 8))
     for i, ax in enumerate(axes.flat):
@@ -62,7 +58,7 @@ def plot(path, geometry, log, count=8):
         ax.set_xlim(c[0] - 8, c[0] + 8), ax.set_ylim(c[1] - 8, c[1] + 8)
         ax.set_title(f'{"success" if log.success[i] else "failure"} in {log.length[i]} steps', fontsize=9)
     axes.flat[0].legend(loc='lower left', fontsize=7)
-    _save(fig, path)
+    save_png(fig, path)
 
 
 def main():
@@ -86,24 +82,7 @@ def main():
         dict(seed=args.seed * 100_000 + i, options=dict(task_info=dict(init_ij=s, goal_ij=g)))
         for i, (s, g, _) in enumerate(pairs)
     ]
-    np.random.seed(args.seed)  # the maze env draws its start noise from numpy's global RNG
-    points = waypoints.ensure(tm.workdir, tm.dataset, pc.waypoints) if pc.waypoints > 0 else None
-    step = step_pairs.ensure(tm.workdir, tm.dataset) if points is not None and pc.calibrate_steps else None
-    log = run_episodes(
-        envs,
-        resets,
-        tm,
-        planner_model(tm),
-        pc,
-        tuple(tm.strides),
-        jax.random.PRNGKey(args.seed),
-        args.max_steps,
-        show_progress=False,
-        waypoints=points,
-        step_pairs=step,
-    )
-    for e in envs:
-        e.close()
+    log = run_planned_episodes(tm, envs, resets, pc, args.seed, args.max_steps, show_progress=False)
     dist = np.asarray([d for *_, d in pairs])
     rows = {}
     for d in DISTANCES:

@@ -9,7 +9,7 @@ import numpy as np  # noqa: E402
 from mcplanner.storage import atomic_path  # noqa: E402
 
 
-def _save(fig, path):
+def save_png(fig, path):
     """Write the figure as PNG atomically and free it."""
     fig.tight_layout()
     with atomic_path(path) as tmp:
@@ -47,7 +47,7 @@ def plot_plan(path, geometry, start, goal, coarse=None, dense=None, executed=Non
     ax.plot(*goal[:2], '*', color='tab:red', ms=14, label='goal')
     ax.legend(loc='upper right', fontsize=7, framealpha=0.8)
     ax.set_title(title, fontsize=9)
-    _save(fig, path)
+    save_png(fig, path)
 
 
 def plot_episodes(path, geometry, paths, goals, success, title=''):
@@ -64,7 +64,7 @@ def plot_episodes(path, geometry, paths, goals, success, title=''):
     ax.plot(*goals[0][:2], '*', color='tab:blue', ms=14, label='goal (first episode)')
     ax.legend(loc='upper right', fontsize=7, framealpha=0.8)
     ax.set_title(f'{title}: {int(np.sum(success))} of {len(paths)} succeed', fontsize=9)
-    _save(fig, path)
+    save_png(fig, path)
 
 
 def plot_success_bars(path, per_task, title=''):
@@ -76,4 +76,4 @@ def plot_success_bars(path, per_task, title=''):
     ax.set_ylim(0, 100)
     ax.set_ylabel('success %')
     ax.set_title(title, fontsize=9)
-    _save(fig, path)
+    save_png(fig, path)

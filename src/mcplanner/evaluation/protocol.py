@@ -22,6 +22,30 @@ def make_eval_env(dataset):
     return gymnasium.make(spec.env_name)
 
 
+def run_planned_episodes(trained, envs, resets, pc, seed, max_steps, show_progress=True):
+    """The planner `pc` in closed loop on `envs` (reset with `resets`), with the run's waypoints and step pairs
+    where `pc` uses them; closes the envs and returns the EpisodeLog."""
+    np.random.seed(seed)  # the maze env draws its start/goal noise from numpy's global RNG
+    points = waypoints.ensure(trained.workdir, trained.dataset, pc.waypoints) if pc.waypoints > 0 else None
+    pairs = step_pairs.ensure(trained.workdir, trained.dataset) if points is not None and pc.calibrate_steps else None
+    log = run_episodes(
+        envs,
+        resets,
+        trained,
+        planner_model(trained),
+        pc,
+        tuple(trained.strides),
+        jax.random.PRNGKey(seed),
+        max_steps,
+        show_progress,
+        waypoints=points,
+        step_pairs=pairs,
+    )
+    for env in envs:
+        env.close()
+    return log
+
+
 def evaluate(trained, tasks, episodes_per_task, seed, planner_config=None, show_progress=True):
     """Returns per-task success rates (%) and the raw episode log of one evaluation seed."""
     pc = planner_config or trained.config.planner
@@ -32,27 +56,8 @@ def evaluate(trained, tasks, episodes_per_task, seed, planner_config=None, show_
             envs.append(make_eval_env(trained.dataset))
             resets.append(dict(seed=seed * 100_000 + task * 1000 + ep, options=dict(task_id=int(task))))
             task_of.append(task)
-    np.random.seed(seed)  # the maze env draws its start/goal noise from numpy's global RNG
     t0 = time.time()
-    pm = planner_model(trained)
-    strides = tuple(trained.strides)
-    points = waypoints.ensure(trained.workdir, trained.dataset, pc.waypoints) if pc.waypoints > 0 else None
-    pairs = step_pairs.ensure(trained.workdir, trained.dataset) if points is not None and pc.calibrate_steps else None
-    log = run_episodes(
-        envs,
-        resets,
-        trained,
-        pm,
-        pc,
-        strides,
-        jax.random.PRNGKey(seed),
-        spec.eval_max_steps,
-        show_progress,
-        waypoints=points,
-        step_pairs=pairs,
-    )
-    for env in envs:
-        env.close()
+    log = run_planned_episodes(trained, envs, resets, pc, seed, spec.eval_max_steps, show_progress)
     task_of = np.asarray(task_of)
     per_task = {f'task{t}': 100.0 * float(log.success[task_of == t].mean()) for t in tasks}
     return (
