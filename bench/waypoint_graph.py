@@ -1,7 +1,7 @@
 """How trustworthy a run's waypoint graph is on a PointMaze: wrong edges, and routing with the model taken out.
 
-    python bench/waypoint_graph.py --checkpoint RUN [--waypoints 1024] [--edges 2 3 4 6 8] [--reach 12]
-        [--counts 512 1024 2048 4096] [--out F]
+    python bench/waypoint_graph.py --checkpoint RUN [--waypoints 1024] [--draw random|cover] [--edges 2 3 4 6 8]
+        [--reach 12] [--counts 512 1024 2048 4096] [--out F]
 
 For each edge threshold: edges per waypoint, waypoints without an edge, and the edges that join cells two or more
 BFS moves apart (a hop the point cannot make without passing a wall: the wormholes that shortest paths exploit).
@@ -63,6 +63,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--checkpoint', required=True)
     p.add_argument('--waypoints', type=int, default=1024)
+    p.add_argument('--draw', choices=('random', 'cover'), default='random', help='planner.waypoint_draw')
     p.add_argument('--edges', type=float, nargs='+', default=[2, 3, 4, 6, 8])
     p.add_argument('--reach', type=float, default=12.0)
     p.add_argument('--counts', type=int, nargs='*', default=[], help='waypoint counts for the connectivity table')
@@ -74,7 +75,7 @@ def main():
     pm = planner_model(tm)
     env = make_eval_env(tm.dataset)
     geo = MazeGeometry.from_env(env)
-    pts = waypoints.ensure(args.checkpoint, tm.dataset, args.waypoints)
+    pts = waypoints.ensure(args.checkpoint, tm.dataset, args.waypoints, method=args.draw)
     pts_n = tm.normalizer.norm_obs(pts)
     cells = np.array([geo.cell_index(geo.xy_to_ij(x)) for x in pts])
     bfs = geo.dist[cells][:, cells]
@@ -114,7 +115,7 @@ def main():
     env.close()
     connectivity = []
     for count in args.counts:
-        sub = tm.normalizer.norm_obs(waypoints.ensure(args.checkpoint, tm.dataset, count))
+        sub = tm.normalizer.norm_obs(waypoints.ensure(args.checkpoint, tm.dataset, count, method=args.draw))
         reach = np.isfinite(waypoint_graph.graph_distances(pm, tm.critic_params, sub, edge))
         n_comp, labels = connected_components(reach, directed=True, connection='strong')
         connectivity.append(
@@ -130,6 +131,7 @@ def main():
         'checkpoint': args.checkpoint,
         'dataset': tm.dataset,
         'waypoints': len(pts),
+        'draw': args.draw,
         'edges': rows,
         'routing': {'edge': edge, 'reach': args.reach, 'tasks': tasks},
         'connectivity': {'edge': edge, 'counts': connectivity},

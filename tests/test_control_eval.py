@@ -104,11 +104,13 @@ def test_eval_smoke_with_the_waypoint_graph(tiny_run, tmp_path):
         waypoint_reach=12,
         calibrate_steps=True,
         dense_value='progress',
+        waypoint_draw='cover',
     )
     out = str(tmp_path / 'eval_graph')
     evaluate_runs([tiny_run], out, (1,), 2, eval_seed=0, planner_config=pc, show_progress=False)
     with open(os.path.join(out, 'results.json')) as f:
         r = json.load(f)
     assert r['planner']['waypoint_edge'] == 4 and r['planner']['waypoints'] == 64 and r['planner']['calibrate_steps']
-    assert r['planner']['dense_value'] == 'progress'
+    assert r['planner']['dense_value'] == 'progress' and r['planner']['waypoint_draw'] == 'cover'
+    assert os.path.exists(os.path.join(tiny_run, 'waypoints_cover.npz'))  # drawn on first use, kept with the run
     assert r['runs'][0]['planner_calls'] > 0 and 0.0 <= r['overall_success_mean'] <= 100.0

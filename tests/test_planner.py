@@ -192,6 +192,8 @@ def test_unknown_endpoint_is_refused():
 
     with pytest.raises(UserError, match='planner.endpoint is one of chain, jump'):
         configs.load('cpu', {'planner.endpoint': 'direct'})
+    with pytest.raises(UserError, match='planner.waypoint_draw is one of random, cover'):
+        configs.load('cpu', {'planner.waypoint_draw': 'grid'})
 
 
 def test_progress_scores_the_value_where_the_executed_part_ends():

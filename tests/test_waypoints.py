@@ -105,6 +105,42 @@ def test_training_saves_waypoints_and_ensure_draws_them_for_older_runs(tiny_run,
     np.testing.assert_array_equal(waypoints.load(str(old))[:16], got)
 
 
+def test_cover_spreads_over_the_space_where_random_rows_pile_up():
+    # 1000 rows at x = 0 (an agent hovering at its goal) and one at each of x = 1..10: farthest-point sampling takes
+    # each distinct place once before any repeat; a uniform draw of 11 rows is almost all zeros.
+    obs = np.concatenate([np.zeros((1000, 2)), np.stack([np.arange(1, 11), np.zeros(10)], 1)]).astype(np.float32)
+    got = waypoints.cover(obs, 11, seed=0)
+    assert sorted(got[:, 0].tolist()) == list(range(11))
+    assert (got[:, 1] == 0).all()
+    # Prefixes are farthest-point samples themselves: after the first row, the second is the farthest from it.
+    first = got[0, 0]
+    assert got[1, 0] == (10.0 if first < 5 else 0.0)
+    # `dims` restricts the distance to the leading coordinates (a maze's xy): a third coordinate that varies
+    # among the hovering rows is ignored there, so the cover still takes each x once.
+    noisy = np.concatenate([obs, np.random.default_rng(0).normal(size=(len(obs), 1)).astype(np.float32)], 1)
+    assert sorted(waypoints.cover(noisy, 11, seed=0, dims=2)[:, 0].tolist()) == list(range(11))
+    assert len(np.unique(waypoints.cover(noisy, 11, seed=0)[:, 0])) < 11
+
+
+def test_ensure_keeps_one_file_per_draw_and_rejects_unknown_draws(data_dir, tmp_path):
+    run = tmp_path / 'run'
+    run.mkdir()
+    random = waypoints.ensure(str(run), 'pointmaze-medium-navigate-v0', 16, dataset_dir=data_dir)
+    covered = waypoints.ensure(str(run), 'pointmaze-medium-navigate-v0', 16, dataset_dir=data_dir, method='cover')
+    assert (run / waypoints.FILES['random']).exists() and (run / waypoints.FILES['cover']).exists()
+    np.testing.assert_array_equal(waypoints.load(str(run)), waypoints.load(str(run), 'random'))
+    np.testing.assert_array_equal(waypoints.load(str(run), 'cover')[:16], covered)
+    assert not np.array_equal(random, covered)
+    # The cover's nearest-neighbour gaps are even: its largest is at most a few times its median.
+    from scipy.spatial import cKDTree
+
+    pts = waypoints.load(str(run), 'cover')[:256]
+    gap = cKDTree(pts).query(pts, k=2)[0][:, 1]
+    assert gap.max() < 3 * np.median(gap)
+    with pytest.raises(ValueError, match='waypoint_draw must be one of'):
+        waypoints.ensure(str(run), 'pointmaze-medium-navigate-v0', 16, method='grid')
+
+
 def test_graph_distances_go_around_a_gap_without_waypoints():
     from mcplanner.control import waypoint_graph
 

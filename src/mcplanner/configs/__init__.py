@@ -81,10 +81,13 @@ class PlannerConfig:
     fine_per_interval: int = 2  # fine times per coarse interval (Eq. 17)
     warm_start: bool = True  # candidate 0 of each level reuses the previous decision's latent (not in the paper)
     waypoints: int = 0  # W dataset states the critic may route the coarse level through (0: off; control/waypoints)
+    waypoint_draw: str = 'random'  # how they are drawn: 'random' rows or 'cover' (farthest-point; data/waypoints)
     waypoint_reach: int = 0  # steps beyond which the coarse level goes to a waypoint (0: the largest stride's span)
     waypoint_edge: int = 0  # > 0: distances to the goal along a graph of waypoints joined within this many steps
     calibrate_steps: bool = False  # critic steps -> real steps (control/step_scale.py); edge and reach in real steps
     replan_every: int = 8  # environment steps between replanning calls (a dense plan spans H - 1 = 31)
+    avoid_jumps: bool = False  # stay out of the data's teleporters whose exits vary (data/jumps, control/hazards)
+    jump_margin: float = 0.5  # position units kept clear around such a teleporter's disc (maze cells are 4 wide)
     action_gain: float = 1.0  # executed action = clip(gain * planned action) (control/closed_loop.py says why)
 
 
@@ -115,6 +118,7 @@ CHOICES = {
     'planner.coarse_value': ('hops', 'subgoal'),
     'planner.dense_value': ('hops', 'progress'),
     'planner.endpoint': ('chain', 'jump'),
+    'planner.waypoint_draw': ('random', 'cover'),
 }
 
 

@@ -17,7 +17,7 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
-from mcplanner.control import step_scale, waypoint_graph
+from mcplanner.control import hazards, step_scale, waypoint_graph
 from mcplanner.control.hierarchy import hierarchical_plan
 from mcplanner.data.step_pairs import moving as moving_pairs
 
@@ -43,11 +43,30 @@ def _padded_rows(active_rows, total):
 
 
 def run_episodes(
-    envs, reset_kwargs, trained, pm, pc, strides, rng, max_steps, show_progress=True, waypoints=None, step_pairs=None
+    envs,
+    reset_kwargs,
+    trained,
+    pm,
+    pc,
+    strides,
+    rng,
+    max_steps,
+    show_progress=True,
+    waypoints=None,
+    step_pairs=None,
+    jumps=None,
 ):
     """`waypoints` [W, obs] raw units (control/waypoints.py), or None. `step_pairs` (a, b, k) raw units
-    (data/step_pairs.py): with planner.calibrate_steps, the critic's steps are calibrated on them."""
+    (data/step_pairs.py): with planner.calibrate_steps, the critic's steps are calibrated on them. `jumps`
+    (centres, radii, step) of the data's gambles (data/jumps.py): with planner.avoid_jumps, plans stay out of
+    them and the waypoint graph's edges are limited to `step` per step (control/hazards.py)."""
     norm = trained.normalizer
+    discs, max_step = None, None
+    if pc.avoid_jumps and jumps is not None and len(jumps[0]):
+        centres, radii, max_step = jumps
+        discs = hazards.discs(centres, radii, pc.jump_margin, norm)
+        if waypoints is not None:
+            waypoints = waypoints[hazards.outside(waypoints, centres, radii, pc.jump_margin)]
     waypoints_n = None if waypoints is None else norm.norm_obs(np.asarray(waypoints, np.float32))
     obs, goals = [], []
     for env, kw in zip(envs, reset_kwargs, strict=True):
@@ -72,9 +91,21 @@ def run_episodes(
         knots = step_scale.fit(pm, trained.critic_params, (norm.norm_obs(a), norm.norm_obs(b), k))
     if waypoints_n is not None and pc.waypoint_edge > 0 and pm.critic_net is not None:
         t0 = time.perf_counter()
-        graph = waypoint_graph.graph_distances(pm, trained.critic_params, waypoints_n, pc.waypoint_edge, knots)
+        xy = None if max_step is None else waypoints  # limit the graph's edges to travel (planner.avoid_jumps)
+        graph = waypoint_graph.graph_distances(
+            pm, trained.critic_params, waypoints_n, pc.waypoint_edge, knots, xy=xy, max_step=max_step
+        )
         to_goal = waypoint_graph.distance_to_goals(
-            pm, trained.critic_params, waypoints_n, graph, goal_n, pc.waypoint_edge, knots=knots
+            pm,
+            trained.critic_params,
+            waypoints_n,
+            graph,
+            goal_n,
+            pc.waypoint_edge,
+            knots=knots,
+            xy=xy,
+            goal_xy=goals,
+            max_step=max_step,
         )
         graph_seconds = time.perf_counter() - t0
     else:
@@ -107,6 +138,7 @@ def run_episodes(
                 to_goal=None if to_goal is None else to_goal[rows],
                 graph=graph,
                 knots=knots,
+                discs=discs,
             )
             if pc.warm_start:
                 if warm is None:

@@ -54,6 +54,7 @@ def hierarchical_plan(
     to_goal=None,
     graph=None,
     knots=None,
+    discs=None,
 ):
     """obs, goal [B, obs] normalized -> (dense Plan at stride 1, coarse Plan, coarse stride [B], subgoal [B, obs]).
     `force_stride` fixes the coarse stride instead of choosing it from the critic's distance. `warm`: the
@@ -61,7 +62,8 @@ def hierarchical_plan(
     [W, obs] (normalized): a goal beyond reach_of(...) steps is replaced, for the coarse level, by the waypoint
     the critic picks (control/waypoints.py); `to_goal` [B, W] and `graph` [W, W]: the waypoints' graph
     distances to each goal and to each other (control/waypoint_graph.py, with planner.waypoint_edge > 0);
-    `knots`: the critic's steps calibrated to real ones (control/step_scale.py, with planner.calibrate_steps)."""
+    `knots`: the critic's steps calibrated to real ones (control/step_scale.py, with planner.calibrate_steps).
+    `discs`: the data's gambles, which plans at both levels stay out of (control/hazards.py, planner.avoid_jumps)."""
     k_coarse, k_dense = jax.random.split(rng)
     dense_span = pm.horizon - 1
     if waypoints is not None and pm.critic_net is not None:
@@ -88,7 +90,18 @@ def hierarchical_plan(
     value_at = j if pc.coarse_value == 'subgoal' else None
     warm_coarse, warm_dense = (None, None) if warm is None else warm
     coarse = plan(
-        pm, params, critic_params, obs, goal, stride, k_coarse, pc=pc, sigma=sigma, value_at=value_at, warm=warm_coarse
+        pm,
+        params,
+        critic_params,
+        obs,
+        goal,
+        stride,
+        k_coarse,
+        pc=pc,
+        sigma=sigma,
+        value_at=value_at,
+        warm=warm_coarse,
+        discs=discs,
     )
     subgoal = coarse.states[jnp.arange(obs.shape[0]), j]
     near = (stride <= 1) | (distance <= dense_span)
@@ -106,5 +119,6 @@ def hierarchical_plan(
         with_hierarchy=False,
         warm=warm_dense,
         progress_at=min(pc.replan_every, pm.horizon - 1) if pc.dense_value == 'progress' else 0,
+        discs=discs,
     )
     return dense, coarse, stride, subgoal

@@ -8,7 +8,7 @@ import jax
 import numpy as np
 
 from mcplanner.control.closed_loop import run_episodes
-from mcplanner.data import step_pairs, waypoints
+from mcplanner.data import jumps, step_pairs, waypoints
 from mcplanner.data.registry import get_spec
 from mcplanner.planners.mcplanner import planner_model
 
@@ -23,11 +23,16 @@ def make_eval_env(dataset):
 
 
 def run_planned_episodes(trained, envs, resets, pc, seed, max_steps, show_progress=True):
-    """The planner `pc` in closed loop on `envs` (reset with `resets`), with the run's waypoints and step pairs
-    where `pc` uses them; closes the envs and returns the EpisodeLog."""
+    """The planner `pc` in closed loop on `envs` (reset with `resets`), with the run's waypoints, step pairs and
+    jumps where `pc` uses them; closes the envs and returns the EpisodeLog."""
     np.random.seed(seed)  # the maze env draws its start/goal noise from numpy's global RNG
-    points = waypoints.ensure(trained.workdir, trained.dataset, pc.waypoints) if pc.waypoints > 0 else None
+    points = (
+        waypoints.ensure(trained.workdir, trained.dataset, pc.waypoints, method=pc.waypoint_draw)
+        if pc.waypoints > 0
+        else None
+    )
     pairs = step_pairs.ensure(trained.workdir, trained.dataset) if points is not None and pc.calibrate_steps else None
+    gambles = jumps.ensure(trained.workdir, trained.dataset) if pc.avoid_jumps else None
     log = run_episodes(
         envs,
         resets,
@@ -40,6 +45,7 @@ def run_planned_episodes(trained, envs, resets, pc, seed, max_steps, show_progre
         show_progress,
         waypoints=points,
         step_pairs=pairs,
+        jumps=gambles,
     )
     for env in envs:
         env.close()

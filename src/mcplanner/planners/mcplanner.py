@@ -27,6 +27,7 @@ import flax
 import jax
 import jax.numpy as jnp
 
+from mcplanner.control import hazards as hazard_lib
 from mcplanner.gctm.model import condition
 from mcplanner.gctm.prior import linear_prior
 
@@ -118,7 +119,7 @@ def critic_progress(pm, critic_params, states, goal, index):
     return pm.critic_net.apply(critic_params, states[:, index], goal)
 
 
-def _score(pm, critic_params, plans, start, goal, beta, value_at, progress_at=0):
+def _score(pm, critic_params, plans, start, goal, beta, value_at, progress_at=0, discs=None):
     states = plans[..., : pm.obs_dim]
     err = jnp.sum((states[:, -1] - goal) ** 2, axis=-1)
     if value_at is None:
@@ -127,7 +128,10 @@ def _score(pm, critic_params, plans, start, goal, beta, value_at, progress_at=0)
         value = critic_via_keyframe(pm, critic_params, states, start, goal, value_at)
     if progress_at > 0:
         value = value + critic_progress(pm, critic_params, states, goal, progress_at)
-    return err - beta * value, err, value
+    score = err - beta * value
+    if discs is not None:  # planner.avoid_jumps: a plan into a gamble loses to every plan that stays out
+        score = score + hazard_lib.PENALTY * hazard_lib.entered(states, discs)
+    return score, err, value
 
 
 @functools.partial(jax.jit, static_argnames=('pm', 'pc', 'sigma', 'with_hierarchy', 'progress_at'))
@@ -146,13 +150,15 @@ def plan(
     value_at=None,
     warm=None,
     progress_at=0,
+    discs=None,
 ):
     """Batched planning: start, goal [B, obs] (normalized), stride [B] int -> Plan. `pc`: PlannerConfig.
     Without `with_hierarchy`, coarse_states are left as zeros (the dense level of control needs no pictures).
     `value_at` [B] int: score the critic's value through that keyframe instead of the hops' feasibility.
     `progress_at` j > 0 (static): add V(tau_j, goal), the value where the executed part of the plan ends.
     `warm` [B, H, D]: a latent that replaces candidate 0 (the previous decision's, so that replanning can keep
-    a plan that still scores best instead of redrawing it)."""
+    a plan that still scores best instead of redrawing it). `discs` (control/hazards.py): plans that enter one
+    score hazards.PENALTY worse."""
     b, n = start.shape[0], pc.num_candidates
     d = pm.obs_dim + pm.act_dim
     coarse = jnp.asarray(pc.coarse_times, jnp.float32)
@@ -167,7 +173,7 @@ def plan(
     at_n = None if value_at is None else jnp.repeat(value_at, n, axis=0)
     plans = final_plan(pm, params, base_n + eps.reshape(b * n, pm.horizon, d), cond_n, coarse, pc.endpoint)
     score, err, value = (
-        a.reshape(b, n) for a in _score(pm, critic_params, plans, start_n, goal_n, pc.beta, at_n, progress_at)
+        a.reshape(b, n) for a in _score(pm, critic_params, plans, start_n, goal_n, pc.beta, at_n, progress_at, discs)
     )
     plans = plans.reshape(b, n, pm.horizon, d)
 
@@ -187,7 +193,8 @@ def plan(
             eps_top = eps_top - pc.refine_lr * jax.grad(terminal_error)(eps_top)
         ref_plans = final_plan(pm, params, base_m + eps_top.reshape(b * m, pm.horizon, d), cond_m, coarse, pc.endpoint)
         r_score, r_err, r_value = (
-            a.reshape(b, m) for a in _score(pm, critic_params, ref_plans, start_m, goal_m, pc.beta, at_m, progress_at)
+            a.reshape(b, m)
+            for a in _score(pm, critic_params, ref_plans, start_m, goal_m, pc.beta, at_m, progress_at, discs)
         )
         # A refined candidate replaces its original only where it scores better: a too-large step never hurts.
         better = r_score < jnp.take_along_axis(score, top, axis=1)  # [B, m]

@@ -9,7 +9,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mcplanner import hardware
-from mcplanner.data import files, step_pairs, waypoints
+from mcplanner.data import files, jumps, step_pairs, waypoints
 from mcplanner.data.sampler import GoalSampler, WindowSampler
 from mcplanner.errors import UserError
 from mcplanner.gctm.model import make_gctm
@@ -66,6 +66,9 @@ def train(
         step_pairs.save(
             workdir, step_pairs.draw(train_arrays['observations'], train_arrays['terminals'], seed=config.train.seed)
         )
+    if jumps.load(workdir) is None:  # the data's teleporters whose exits vary, for planner.avoid_jumps
+        origins, landings, step = jumps.find(train_arrays['observations'], train_arrays['terminals'])
+        jumps.save(workdir, *jumps.gambles(origins, landings, step), step)
     try:
         val_sampler = WindowSampler(
             val_arrays['observations'],

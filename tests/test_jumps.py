@@ -1,0 +1,97 @@
+"""Jumps in the data (data/jumps.py) and the planner staying out of the gambling ones (control/hazards.py)."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mcplanner.configs import PlannerConfig
+from mcplanner.control import hazards, waypoint_graph
+from mcplanner.data import jumps
+from mcplanner.data.normalizer import Normalizer
+from mcplanner.planners.mcplanner import PlannerModel, plan
+
+
+def walk(start, steps):
+    """An episode from `start` moving by each row of `steps` [T, 2]."""
+    return np.cumsum(np.concatenate([np.asarray(start, np.float32)[None], steps]), axis=0)
+
+
+def test_find_keeps_jumps_inside_episodes_only():
+    a = walk([0, 0], np.tile([[0.1, 0.0]], (199, 1)))  # 200 rows, steps of 0.1
+    a[6:] += [5.0, 0.0]  # a jump of 5.1 between rows 5 and 6
+    b = walk([50, 50], np.tile([[0.0, 0.1]], (199, 1)))  # the step from a's end to b's start is not a transition
+    obs = np.concatenate([a, b])
+    terminals = np.zeros(len(obs), bool)
+    terminals[199] = terminals[-1] = True
+    origins, landings, step = jumps.find(obs, terminals)
+    np.testing.assert_allclose(step, 0.1, atol=1e-4)  # every in-episode step but the jump is 0.1 (99th pct)
+    np.testing.assert_allclose(origins, [a[5]], atol=1e-5)
+    np.testing.assert_allclose(landings, [a[6]], atol=1e-5)
+
+
+def test_gambles_are_sources_whose_landings_spread():
+    step = 0.1
+    # Source A near (0, 0): four jumps landing at (10, 0) or (0, 10): a gamble. Source B near (20, 20): always
+    # to (30, 30): a deterministic shortcut, no disc.
+    origins = np.array([[-0.1, 0.0], [0.1, 0.0], [0.0, 0.1], [0.0, -0.1], [20.0, 20.0], [20.1, 20.0]], np.float32)
+    landings = np.array([[10, 0], [0, 10], [10, 0], [0, 10], [30, 30], [30, 30]], np.float32)
+    centres, radii = jumps.gambles(origins, landings, step)
+    np.testing.assert_allclose(centres, [[0.0, 0.0]], atol=1e-6)
+    np.testing.assert_allclose(radii, [0.1], atol=1e-6)
+    empty = jumps.gambles(np.zeros((0, 2), np.float32), np.zeros((0, 2), np.float32), step)
+    assert empty[0].shape == (0, 2) and empty[1].shape == (0,)
+
+
+def test_save_load_and_ensure_on_a_maze_without_jumps(tiny_run, tmp_path):
+    # Training saves them; PointMaze medium has no teleporters, so no discs and a step near 0.28 (the data's).
+    centres, radii, step = jumps.load(tiny_run)
+    assert centres.shape == (0, 2) and radii.shape == (0,) and 0.1 < step < 0.5
+    jumps.save(str(tmp_path), np.ones((1, 2), np.float32), np.full(1, 2.0, np.float32), 0.3)
+    c, r, s = jumps.load(str(tmp_path))
+    np.testing.assert_allclose(c, [[1, 1]]), np.testing.assert_allclose(r, [2.0]), np.testing.assert_allclose(s, 0.3)
+    assert jumps.load(str(tmp_path / 'none')) is None
+
+
+def test_outside_entered_and_the_travel_limit_are_exact():
+    centres, radii = np.array([[0.0, 0.0]], np.float32), np.array([1.0], np.float32)
+    xy = np.array([[1.4, 0.0], [1.6, 0.0], [0.0, 0.0]], np.float32)
+    np.testing.assert_array_equal(hazards.outside(xy, centres, radii, margin=0.5), [False, True, False])
+    norm = Normalizer(np.full(2, 1.0, np.float32), np.full(2, 2.0, np.float32), np.zeros(1), np.ones(1))
+    d = hazards.discs(centres, radii, 0.5, norm)
+    plans = norm.norm_obs(np.array([[[3.0, 0.0], [1.4, 0.0]], [[3.0, 0.0], [1.6, 0.0]]], np.float32))
+    np.testing.assert_array_equal(hazards.entered(jnp.asarray(plans), d), [1.0, 0.0])  # raw 1.4 < 1.5 <= 1.6
+    assert hazards.discs(np.zeros((0, 2)), np.zeros(0), 0.5, norm) is None
+    # Two points 5 apart: an 8-step edge at 0.5 per step (4 units) cannot join them; 0.7 per step can.
+    steps = np.array([[2.0]], np.float32)
+    a, b = np.zeros((1, 2)), np.array([[5.0, 0.0]])
+    assert np.isinf(waypoint_graph.travel_limit(steps, a, b, 8, 0.5)[0, 0])
+    assert waypoint_graph.travel_limit(steps, a, b, 8, 0.7)[0, 0] == 2.0
+    assert waypoint_graph.travel_limit(steps, a, b, 8, None)[0, 0] == 2.0
+
+
+@dataclasses.dataclass(frozen=True)
+class StillGCTM:
+    def G(self, params, x, t, s, cond):  # plans are their prior (the line) plus the latent
+        return x
+
+
+def test_plan_stays_out_of_a_disc_on_the_straight_line():
+    pm = PlannerModel(gctm=StillGCTM(), critic_net=None, obs_dim=2, act_dim=1, horizon=8, discount=0.99)
+    pc = PlannerConfig(num_candidates=64, top_m=1, refine_steps=0, beta=0.0, coarse_times=(0.5, 0.0))
+    start, goal = jnp.zeros((1, 2)), jnp.array([[2.0, 0.0]])
+    norm = Normalizer(np.zeros(2, np.float32), np.ones(2, np.float32), np.zeros(1), np.ones(1))
+    d = hazards.discs(np.array([[1.0, 0.0]]), np.array([0.2]), 0.1, norm)  # the line passes x = 0.86, 1.14
+    args = (pm, {}, None, start, goal, jnp.ones(1, jnp.int32), jax.random.PRNGKey(0))
+    free = plan(*args, pc=pc, sigma=0.3)
+    safe = plan(*args, pc=pc, sigma=0.3, discs=d)
+    assert float(hazards.entered(free.states, d)[0]) == 1.0  # the closest endpoint goes through the disc
+    assert float(hazards.entered(safe.states, d)[0]) == 0.0
+    scores = np.asarray(safe.candidate_scores[0])
+    assert (scores >= hazards.PENALTY).any() and float(safe.score[0]) < hazards.PENALTY
+    # The penalty is the only difference: the same candidates (same key), the same terminal errors beside it.
+    entered = np.asarray(free.candidate_scores[0]) != scores
+    np.testing.assert_allclose(
+        scores[entered] - np.asarray(free.candidate_scores[0])[entered], hazards.PENALTY, atol=1e-2
+    )
