@@ -105,6 +105,8 @@ def test_eval_smoke_with_the_waypoint_graph(tiny_run, tmp_path):
         calibrate_steps=True,
         dense_value='progress',
         waypoint_draw='cover',
+        avoid_jumps=True,  # medium has no teleporters: no discs, the data's step for travel_bound
+        travel_bound=True,
     )
     out = str(tmp_path / 'eval_graph')
     evaluate_runs([tiny_run], out, (1,), 2, eval_seed=0, planner_config=pc, show_progress=False)
@@ -112,5 +114,6 @@ def test_eval_smoke_with_the_waypoint_graph(tiny_run, tmp_path):
         r = json.load(f)
     assert r['planner']['waypoint_edge'] == 4 and r['planner']['waypoints'] == 64 and r['planner']['calibrate_steps']
     assert r['planner']['dense_value'] == 'progress' and r['planner']['waypoint_draw'] == 'cover'
+    assert r['planner']['avoid_jumps'] and r['planner']['travel_bound']
     assert os.path.exists(os.path.join(tiny_run, 'waypoints_cover.npz'))  # drawn on first use, kept with the run
     assert r['runs'][0]['planner_calls'] > 0 and 0.0 <= r['overall_success_mean'] <= 100.0

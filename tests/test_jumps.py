@@ -54,7 +54,7 @@ def test_save_load_and_ensure_on_a_maze_without_jumps(tiny_run, tmp_path):
     assert jumps.load(str(tmp_path / 'none')) is None
 
 
-def test_outside_entered_and_the_travel_limit_are_exact():
+def test_outside_entered_and_the_travel_bound_are_exact():
     centres, radii = np.array([[0.0, 0.0]], np.float32), np.array([1.0], np.float32)
     xy = np.array([[1.4, 0.0], [1.6, 0.0], [0.0, 0.0]], np.float32)
     np.testing.assert_array_equal(hazards.outside(xy, centres, radii, margin=0.5), [False, True, False])
@@ -63,12 +63,13 @@ def test_outside_entered_and_the_travel_limit_are_exact():
     plans = norm.norm_obs(np.array([[[3.0, 0.0], [1.4, 0.0]], [[3.0, 0.0], [1.6, 0.0]]], np.float32))
     np.testing.assert_array_equal(hazards.entered(jnp.asarray(plans), d), [1.0, 0.0])  # raw 1.4 < 1.5 <= 1.6
     assert hazards.discs(np.zeros((0, 2)), np.zeros(0), 0.5, norm) is None
-    # Two points 5 apart: an 8-step edge at 0.5 per step (4 units) cannot join them; 0.7 per step can.
-    steps = np.array([[2.0]], np.float32)
-    a, b = np.zeros((1, 2)), np.array([[5.0, 0.0]])
-    assert np.isinf(waypoint_graph.travel_limit(steps, a, b, 8, 0.5)[0, 0])
-    assert waypoint_graph.travel_limit(steps, a, b, 8, 0.7)[0, 0] == 2.0
-    assert waypoint_graph.travel_limit(steps, a, b, 8, None)[0, 0] == 2.0
+    # Two points 5 apart that the critic puts 2 steps apart: at most 0.5 per step, that is 10 steps; 4 steps
+    # apart by the critic at most 2.5 per step stays 4; no bound leaves the critic's.
+    steps = np.array([[2.0, 4.0]], np.float32)
+    a, b = np.zeros((1, 2)), np.array([[5.0, 0.0], [5.0, 0.0]])
+    np.testing.assert_allclose(waypoint_graph.travel_bound(steps, a, b, 0.5), [[10.0, 10.0]])
+    np.testing.assert_allclose(waypoint_graph.travel_bound(steps, a, b, 2.5), [[2.0, 4.0]])
+    np.testing.assert_allclose(waypoint_graph.travel_bound(steps, a, b, None), steps)
 
 
 @dataclasses.dataclass(frozen=True)

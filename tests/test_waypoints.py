@@ -61,6 +61,22 @@ def test_without_a_reachable_waypoint_the_shortest_route_through_one_wins():
     np.testing.assert_allclose(dist[0], 50.0, rtol=1e-3)
 
 
+def test_travel_bound_lifts_the_critics_short_estimates():
+    # StepsCritic says 10 steps per normalized unit; with xy std 10 that is 1 step per raw unit, where an agent
+    # makes at most 0.1 units a step: the goal 6 units away is 6 steps (within reach 30) by the critic, 60 under
+    # the bound, so a waypoint takes its place.
+    short = PM
+    points = jnp.array([[2.0, 0.0]])
+    obs, goal = jnp.zeros((1, 2)), jnp.array([[0.6, 0.0]])  # 6 steps by StepsCritic (10 per unit)
+    target, dist = choice.choose(short, None, obs, goal, points, reach=30.0)
+    np.testing.assert_allclose(target, goal, atol=1e-6)
+    np.testing.assert_allclose(dist, [6.0], rtol=1e-3)
+    bound = (jnp.array([10.0, 10.0]), 0.1)  # xy std 10: normalized 0.6 is 6 units, 60 steps at 0.1 a step
+    target, dist = choice.choose(short, None, obs, goal, points, reach=30.0, bound=bound)
+    np.testing.assert_allclose(target, points, atol=1e-6)  # 20 units to the waypoint: 200 steps, none reachable
+    np.testing.assert_allclose(dist, [200.0], rtol=1e-3)
+
+
 def test_hierarchy_plans_to_the_waypoint():
     pc = PlannerConfig(num_candidates=2, top_m=1, refine_steps=0, beta=0.0, waypoint_reach=30)
     obs = jnp.zeros((2, 2))

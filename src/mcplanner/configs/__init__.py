@@ -87,6 +87,7 @@ class PlannerConfig:
     calibrate_steps: bool = False  # critic steps -> real steps (control/step_scale.py); edge and reach in real steps
     replan_every: int = 8  # environment steps between replanning calls (a dense plan spans H - 1 = 31)
     avoid_jumps: bool = False  # stay out of the data's teleporters whose exits vary (data/jumps, control/hazards)
+    travel_bound: bool = False  # no waypoint distance shorter than its xy at the data's fast step (control/waypoints)
     jump_margin: float = 0.5  # position units kept clear around such a teleporter's disc (maze cells are 4 wide)
     action_gain: float = 1.0  # executed action = clip(gain * planned action) (control/closed_loop.py says why)
 

@@ -14,6 +14,7 @@ import dataclasses
 import time
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 from tqdm import tqdm
 
@@ -58,15 +59,18 @@ def run_episodes(
 ):
     """`waypoints` [W, obs] raw units (control/waypoints.py), or None. `step_pairs` (a, b, k) raw units
     (data/step_pairs.py): with planner.calibrate_steps, the critic's steps are calibrated on them. `jumps`
-    (centres, radii, step) of the data's gambles (data/jumps.py): with planner.avoid_jumps, plans stay out of
-    them and the waypoint graph's edges are limited to `step` per step (control/hazards.py)."""
+    (centres, radii, step) of data/jumps.py: with planner.avoid_jumps, plans stay out of the data's gambles
+    (control/hazards.py); with planner.travel_bound, no distance is shorter than its xy at `step` per step."""
     norm = trained.normalizer
-    discs, max_step = None, None
+    discs = max_step = bound = None
     if pc.avoid_jumps and jumps is not None and len(jumps[0]):
-        centres, radii, max_step = jumps
+        centres, radii, _ = jumps
         discs = hazards.discs(centres, radii, pc.jump_margin, norm)
         if waypoints is not None:
             waypoints = waypoints[hazards.outside(waypoints, centres, radii, pc.jump_margin)]
+    if pc.travel_bound and jumps is not None and jumps[2] > 0:
+        max_step = float(jumps[2])
+        bound = (jnp.asarray(norm.obs_std[:2]), max_step)
     waypoints_n = None if waypoints is None else norm.norm_obs(np.asarray(waypoints, np.float32))
     obs, goals = [], []
     for env, kw in zip(envs, reset_kwargs, strict=True):
@@ -91,7 +95,7 @@ def run_episodes(
         knots = step_scale.fit(pm, trained.critic_params, (norm.norm_obs(a), norm.norm_obs(b), k))
     if waypoints_n is not None and pc.waypoint_edge > 0 and pm.critic_net is not None:
         t0 = time.perf_counter()
-        xy = None if max_step is None else waypoints  # limit the graph's edges to travel (planner.avoid_jumps)
+        xy = None if max_step is None else waypoints  # bound the graph's hops by travel (planner.travel_bound)
         graph = waypoint_graph.graph_distances(
             pm, trained.critic_params, waypoints_n, pc.waypoint_edge, knots, xy=xy, max_step=max_step
         )
@@ -139,6 +143,7 @@ def run_episodes(
                 graph=graph,
                 knots=knots,
                 discs=discs,
+                bound=bound,
             )
             if pc.warm_start:
                 if warm is None:

@@ -55,6 +55,7 @@ def hierarchical_plan(
     graph=None,
     knots=None,
     discs=None,
+    bound=None,
 ):
     """obs, goal [B, obs] normalized -> (dense Plan at stride 1, coarse Plan, coarse stride [B], subgoal [B, obs]).
     `force_stride` fixes the coarse stride instead of choosing it from the critic's distance. `warm`: the
@@ -63,7 +64,8 @@ def hierarchical_plan(
     the critic picks (control/waypoints.py); `to_goal` [B, W] and `graph` [W, W]: the waypoints' graph
     distances to each goal and to each other (control/waypoint_graph.py, with planner.waypoint_edge > 0);
     `knots`: the critic's steps calibrated to real ones (control/step_scale.py, with planner.calibrate_steps).
-    `discs`: the data's gambles, which plans at both levels stay out of (control/hazards.py, planner.avoid_jumps)."""
+    `discs`: the data's gambles, which plans at both levels stay out of (control/hazards.py, planner.avoid_jumps).
+    `bound` (xy std, max_step): the waypoint choice's travel bound (planner.travel_bound)."""
     k_coarse, k_dense = jax.random.split(rng)
     dense_span = pm.horizon - 1
     if waypoints is not None and pm.critic_net is not None:
@@ -78,6 +80,7 @@ def hierarchical_plan(
             graph=graph,
             edge=float(pc.waypoint_edge),
             knots=knots,
+            bound=bound,
         )
     else:
         distance = estimated_distance(pm, critic_params, obs, goal, max(strides))

@@ -33,22 +33,23 @@ def pairwise_steps(pm, critic_params, a, b, chunk=128, knots=None):
     return np.concatenate(rows)[: len(a)]
 
 
-def travel_limit(steps, a_xy, b_xy, edge, max_step):
-    """`steps` [n, m] set to inf where raw xy a [n, 2] and b [m, 2] lie farther apart than `edge` steps of at most
-    `max_step` each can travel (max_step None: unchanged). The critic's distance through a teleporter is short;
-    no walk of `edge` steps covers it."""
+def travel_bound(steps, a_xy, b_xy, max_step):
+    """`steps` [n, m] raised to at least the steps that raw xy a [n, 2] -> b [m, 2] takes at `max_step` per step
+    (None: unchanged). The critic's short-range estimates scatter, and a shortest path picks the low ones: on
+    teleport-navigate a 0.6-unit hop (3 real steps) came out at 1, and a route of ~90 real steps at 30. Through
+    a teleporter the critic's distance is short too; a walk covers no such distance in `edge` steps."""
     if max_step is None:
         return steps
-    far = np.linalg.norm(np.asarray(a_xy)[:, None, :2] - np.asarray(b_xy)[None, :, :2], axis=-1) > edge * max_step
-    return np.where(far, np.inf, steps)
+    dist = np.linalg.norm(np.asarray(a_xy)[:, None, :2] - np.asarray(b_xy)[None, :, :2], axis=-1)
+    return np.maximum(steps, dist / max_step)
 
 
 def graph_distances(pm, critic_params, waypoints, edge, knots=None, xy=None, max_step=None):
     """All-pairs shortest paths [W, W] (steps) over the waypoints, joined where the critic says <= edge steps
-    (and, given their raw `xy` and `max_step`, where a walk of `edge` steps could join them)."""
+    (given their raw `xy` and `max_step`, each hop at least travel_bound's steps)."""
     steps = pairwise_steps(pm, critic_params, waypoints, waypoints, knots=knots)
     if xy is not None:
-        steps = travel_limit(steps, xy, xy, edge, max_step)
+        steps = travel_bound(steps, xy, xy, max_step)
     np.fill_diagonal(steps, np.inf)
     weights = np.where(steps <= edge, np.maximum(steps, 1e-3), np.inf)  # a zero weight would read as "no edge"
     dist = shortest_path(csgraph_from_dense(weights, null_value=np.inf), method='D', directed=True)
@@ -59,11 +60,11 @@ def distance_to_goals(
     pm, critic_params, waypoints, paths, goals, edge, chunk=8, knots=None, xy=None, goal_xy=None, max_step=None
 ):
     """[E, W] steps from every waypoint to each goal: the graph's path to a waypoint within `edge` steps of the
-    goal, then that last hop (limited like the graph's edges, given raw `xy`, `goal_xy` and `max_step`). A
+    goal, then that last hop (bounded like the graph's edges, given raw `xy`, `goal_xy` and `max_step`). A
     waypoint with no such path ranks behind every connected one, by the critic's direct estimate (1e6 steps
     more)."""
     direct = pairwise_steps(pm, critic_params, waypoints, goals, knots=knots)  # [W, E]
-    hop = direct if xy is None else travel_limit(direct, xy, goal_xy, edge, max_step)
+    hop = direct if xy is None else travel_bound(direct, xy, goal_xy, max_step)
     last = np.where(hop <= edge, hop, np.inf).T  # [E, W]
     out = np.empty_like(last)
     for i in range(0, len(last), chunk):  # min-plus product paths (x) last, a few goals at a time

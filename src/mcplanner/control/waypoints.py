@@ -26,18 +26,25 @@ def pair_steps(pm, critic_params, a, b, knots=None):
     return steps.reshape(n, m)
 
 
-def choose(pm, critic_params, obs, goal, waypoints, reach, to_goal=None, graph=None, edge=0.0, knots=None):
+def choose(pm, critic_params, obs, goal, waypoints, reach, to_goal=None, graph=None, edge=0.0, knots=None, bound=None):
     """obs, goal [B, obs], waypoints [W, obs] (normalized) -> (target [B, obs], its estimated steps [B]).
     The goal itself where it is within `reach` steps, else the reachable waypoint nearest the goal. With the
     waypoint graph (control/waypoint_graph.py: `to_goal` [B, W] each waypoint's path length to the goal,
     `graph` [W, W] all paths), both distances are the graph's: from the state, a first hop of at most `edge`
     steps to one of its FIRST_HOPS nearest waypoints, then the graph; the critic's direct estimate is trusted
     only within `edge` steps. So a waypoint behind a wall is neither "reachable" nor "near the goal".
-    `knots`: every critic estimate in real steps (control/step_scale.py), and so are `reach` and `edge`."""
+    `knots`: every critic estimate in real steps (control/step_scale.py), and so are `reach` and `edge`.
+    `bound` (xy std [2], max_step): every direct estimate at least the steps its xy distance takes at max_step
+    per step (planner.travel_bound; control/waypoint_graph.travel_bound)."""
     b, w = obs.shape[0], waypoints.shape[0]
 
     d_goal = step_scale.critic_steps(pm, critic_params, obs, goal, knots)  # [B]
     d_sw = pair_steps(pm, critic_params, obs, waypoints, knots)  # [B, W]
+    if bound is not None:
+        std, max_step = bound
+        d_goal = jnp.maximum(d_goal, jnp.linalg.norm((obs[:, :2] - goal[:, :2]) * std, axis=-1) / max_step)
+        apart = jnp.linalg.norm((obs[:, None, :2] - waypoints[None, :, :2]) * std, axis=-1)
+        d_sw = jnp.maximum(d_sw, apart / max_step)
     if to_goal is None:
         d_wg = pair_steps(pm, critic_params, waypoints, goal, knots).T
     else:

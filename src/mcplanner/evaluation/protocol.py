@@ -32,7 +32,7 @@ def run_planned_episodes(trained, envs, resets, pc, seed, max_steps, show_progre
         else None
     )
     pairs = step_pairs.ensure(trained.workdir, trained.dataset) if points is not None and pc.calibrate_steps else None
-    gambles = jumps.ensure(trained.workdir, trained.dataset) if pc.avoid_jumps else None
+    gambles = jumps.ensure(trained.workdir, trained.dataset) if pc.avoid_jumps or pc.travel_bound else None
     log = run_episodes(
         envs,
         resets,
