@@ -31,6 +31,24 @@ def test_find_keeps_jumps_inside_episodes_only():
     np.testing.assert_allclose(landings, [a[6]], atol=1e-5)
 
 
+def test_split_ends_windows_at_jumps():
+    from mcplanner.data.sampler import WindowSampler
+
+    obs = walk([0, 0], np.tile([[0.1, 0.0]], (199, 1)))  # one episode of 200 rows, a jump after row 99
+    obs[100:] += [5.0, 0.0]
+    terminals = np.zeros(len(obs), bool)
+    terminals[-1] = True
+    cut = jumps.split(obs, terminals)
+    assert np.flatnonzero(cut).tolist() == [99, 199] and terminals.sum() == 1  # the input is left as it was
+    sampler = WindowSampler(obs, np.zeros((len(obs), 1), np.float32), cut, horizon=8, strides=(1, 4))
+    batch = sampler.sample(np.random.default_rng(0), 512)
+    raw = sampler.normalizer.denorm_obs(batch.states)
+    assert np.abs(np.diff(raw[..., 0], axis=1)).max() < 0.1 * 4 + 1e-4  # no window holds the 5.1 jump
+    whole = WindowSampler(obs, np.zeros((len(obs), 1), np.float32), terminals, horizon=8, strides=(1, 4))
+    raw = whole.normalizer.denorm_obs(whole.sample(np.random.default_rng(0), 512).states)
+    assert np.abs(np.diff(raw[..., 0], axis=1)).max() > 5.0  # without the split, some do
+
+
 def test_gambles_are_sources_whose_landings_spread():
     step = 0.1
     # Source A near (0, 0): four jumps landing at (10, 0) or (0, 10): a gamble. Source B near (20, 20): always

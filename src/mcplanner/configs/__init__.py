@@ -46,6 +46,7 @@ class TrainConfig:
     ms_subbatch: int = 16  # samples per batch for L_MS (unbiased: a uniform sub-batch and one random interval)
     ctrl_subbatch: int = 16  # samples per batch for L_ctrl (unbiased: a uniform sub-batch)
     arrive_prob: float = 0.0  # share of windows that stop at a keyframe and hold there (data/sampler.py; not in paper)
+    split_at_jumps: bool = True  # windows never straddle a teleport in the data (data/jumps.split; not in paper)
     grad_clip: float = 1.0
     seed: int = 0
     log_every: int = 100

@@ -52,10 +52,12 @@ def train(
     tc = config.train
     os.makedirs(workdir, exist_ok=True)
     train_arrays, val_arrays = files.load_pair(dataset, dataset_dir)
+    # With train.split_at_jumps, windows end at the data's teleports as at episode ends (no change without them).
+    cut = jumps.split if tc.split_at_jumps else (lambda obs, terminals: terminals)
     sampler = WindowSampler(
         train_arrays['observations'],
         train_arrays['actions'],
-        train_arrays['terminals'],
+        cut(train_arrays['observations'], train_arrays['terminals']),
         config.model.horizon,
         config.model.strides,
     )
@@ -73,7 +75,7 @@ def train(
         val_sampler = WindowSampler(
             val_arrays['observations'],
             val_arrays['actions'],
-            val_arrays['terminals'],
+            cut(val_arrays['observations'], val_arrays['terminals']),
             config.model.horizon,
             sampler.strides,
             normalizer,
