@@ -1,7 +1,7 @@
 """Staying out of the data's gambles (data/jumps.py) with planner.avoid_jumps: the waypoints inside a gamble's
-disc are dropped, the waypoint graph keeps only edges that a step-limited agent could travel (the critic's short
-distances through a teleporter are not travel), and every candidate plan with a state inside a disc scores
-PENALTY worse, at both levels. A disc is the gamble's radius plus planner.jump_margin (position units)."""
+disc are dropped, and every candidate plan with a state inside a disc scores PENALTY worse, at both levels. A
+disc is the gamble's radius plus planner.jump_margin (position units). (The critic's short distances through a
+teleporter are planner.travel_bound's business: control/waypoint_graph.travel_bound.)"""
 
 import flax
 import jax.numpy as jnp

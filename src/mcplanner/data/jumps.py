@@ -14,6 +14,7 @@ out of (control/hazards.py). A maze without jumps has no discs, and the option d
 import os
 
 import numpy as np
+from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
@@ -56,15 +57,8 @@ def gambles(origins, landings, step):
         return np.zeros((0, dims), np.float32), np.zeros(0, np.float32)
     near = cKDTree(origins).query_pairs(JUMP_FACTOR * step, output_type='ndarray')
     n = len(origins)
-    adj = np.zeros((n, n), bool) if n <= 4096 else None
-    if adj is not None:
-        adj[near[:, 0], near[:, 1]] = True
-        _, label = connected_components(adj, directed=False)
-    else:  # many jumps: a sparse graph
-        from scipy.sparse import coo_matrix
-
-        g = coo_matrix((np.ones(len(near)), (near[:, 0], near[:, 1])), shape=(n, n))
-        _, label = connected_components(g, directed=False)
+    pairs = coo_matrix((np.ones(len(near)), (near[:, 0], near[:, 1])), shape=(n, n))
+    _, label = connected_components(pairs, directed=False)
     centres, radii = [], []
     for c in np.unique(label):
         at = label == c
@@ -75,6 +69,12 @@ def gambles(origins, landings, step):
         centres.append(centre)
         radii.append(np.linalg.norm(origins[at] - centre, axis=1).max())
     return np.asarray(centres, np.float32).reshape(-1, dims), np.asarray(radii, np.float32)
+
+
+def of(observations, terminals):
+    """(centres [Z, 2], radii [Z], step) of one dataset: its gamble discs and its 99th-percentile step."""
+    origins, landings, step = find(observations, terminals)
+    return (*gambles(origins, landings, step), step)
 
 
 def save(workdir, centres, radii, step):
@@ -97,8 +97,6 @@ def ensure(workdir, dataset, dataset_dir=None):
         from mcplanner.data import files
 
         train, _ = files.load_pair(dataset, dataset_dir)
-        origins, landings, step = find(train['observations'], train['terminals'])
-        centres, radii = gambles(origins, landings, step)
-        save(workdir, centres, radii, step)
-        got = centres, radii, step
+        got = of(train['observations'], train['terminals'])
+        save(workdir, *got)
     return got

@@ -69,8 +69,7 @@ def train(
             workdir, step_pairs.draw(train_arrays['observations'], train_arrays['terminals'], seed=config.train.seed)
         )
     if jumps.load(workdir) is None:  # the data's teleporters whose exits vary, for planner.avoid_jumps
-        origins, landings, step = jumps.find(train_arrays['observations'], train_arrays['terminals'])
-        jumps.save(workdir, *jumps.gambles(origins, landings, step), step)
+        jumps.save(workdir, *jumps.of(train_arrays['observations'], train_arrays['terminals']))
     try:
         val_sampler = WindowSampler(
             val_arrays['observations'],
