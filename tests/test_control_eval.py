@@ -107,6 +107,7 @@ def test_eval_smoke_with_the_waypoint_graph(tiny_run, tmp_path):
         waypoint_draw='cover',
         avoid_jumps=True,  # medium has no teleporters: no discs, the data's step for travel_bound
         travel_bound=True,
+        line_of_sight=True,
     )
     out = str(tmp_path / 'eval_graph')
     evaluate_runs([tiny_run], out, (1,), 2, eval_seed=0, planner_config=pc, show_progress=False)
@@ -116,4 +117,29 @@ def test_eval_smoke_with_the_waypoint_graph(tiny_run, tmp_path):
     assert r['planner']['dense_value'] == 'progress' and r['planner']['waypoint_draw'] == 'cover'
     assert r['planner']['avoid_jumps'] and r['planner']['travel_bound']
     assert os.path.exists(os.path.join(tiny_run, 'waypoints_cover.npz'))  # drawn on first use, kept with the run
+    assert r['planner']['line_of_sight'] and os.path.exists(os.path.join(tiny_run, 'support.npz'))
     assert r['runs'][0]['planner_calls'] > 0 and 0.0 <= r['overall_success_mean'] <= 100.0
+
+
+def test_smooth_actions_is_a_centred_mean_that_shrinks_at_the_ends():
+    a = np.array([[[0.0], [3.0], [6.0], [0.0], [3.0]]], np.float32)  # [1, 5, 1]
+    np.testing.assert_array_equal(closed_loop.smooth_actions(a, 1), a)
+    got = closed_loop.smooth_actions(a, 3)[0, :, 0]
+    np.testing.assert_allclose(got, [1.5, 3.0, 3.0, 3.0, 1.5], rtol=1e-6)
+    got4 = closed_loop.smooth_actions(a, 4)[0, :, 0]  # width 4: half 2 each side, as width 5
+    np.testing.assert_allclose(got4, [3.0, 2.25, 2.4, 3.0, 3.0], rtol=1e-6)
+
+
+def test_action_smooth_is_what_the_env_receives(tiny_run, monkeypatch):
+    trained = load_trained(tiny_run)
+    h = trained.config.model.horizon
+    planned = np.zeros((h, 2), np.float32)
+    planned[0] = [0.9, -0.6]
+    monkeypatch.setattr(closed_loop, 'hierarchical_plan', _fake_planner(h, planned))
+    pc = dataclasses.replace(trained.config.planner, action_smooth=3, replan_every=h)
+    env = ScriptedEnv(None, 2)
+    closed_loop.run_episodes([env], [{}], trained, None, pc, (1,), jax.random.PRNGKey(0), 2, show_progress=False)
+    raw = np.asarray(trained.normalizer.denorm_act(planned[None]))
+    expected = closed_loop.smooth_actions(raw, 3)[0, :2]
+    np.testing.assert_allclose(np.stack(env.actions), expected, rtol=1e-6)
+    assert not np.allclose(expected, raw[0, :2])

@@ -1,6 +1,7 @@
 """The jitted update: EMA formula, no gradient into the teacher, exact resume, NaN stop, loss goes down."""
 
 import dataclasses
+import json
 import os
 
 import jax
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 
 from mcplanner import configs
+from mcplanner.evaluation.report import train_minutes
 from mcplanner.gctm.model import make_gctm, uniform_stats
 from mcplanner.training import loop
 from mcplanner.training.components import init_state, load_trained
@@ -140,7 +142,19 @@ def test_resume_continues_exactly(tmp_path, data_dir, tiny_config, tiny_run):
     """20 steps in one go (tiny_run) == 10 steps, stop, resume to 20."""
     workdir = str(tmp_path / 'split')
     loop.train(tiny_config, 'pointmaze-medium-navigate-v0', workdir, data_dir, show_progress=False, stop_after=10)
-    loop.train(tiny_config, 'pointmaze-medium-navigate-v0', workdir, data_dir, show_progress=False, resume=True)
+    with open(os.path.join(workdir, loop.CLOCK)) as f:
+        first = json.load(f)
+    assert first['step'] == 10 and first['minutes'] > 0
+    os.remove(os.path.join(workdir, 'train_summary_10.json'))  # as if the first call was killed after its checkpoint
+    second = loop.train(
+        tiny_config, 'pointmaze-medium-navigate-v0', workdir, data_dir, show_progress=False, resume=True
+    )
+    with open(os.path.join(workdir, loop.CLOCK)) as f:
+        clock = json.load(f)
+    # The clock carries the killed call's minutes on: the run's minutes exceed the resumed call's.
+    assert clock['step'] == 20 and clock['minutes'] > first['minutes']
+    assert clock['minutes'] > second['minutes_this_call']
+    assert train_minutes(workdir) == round(clock['minutes'], 2)
     whole = read_csv(os.path.join(tiny_run, 'metrics.csv'))
     split = read_csv(os.path.join(workdir, 'metrics.csv'))
     assert [r['step'] for r in whole] == [r['step'] for r in split]

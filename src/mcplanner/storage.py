@@ -34,6 +34,17 @@ def write_json(path, obj):
         tmp.write_text(json.dumps(obj, indent=2, sort_keys=True) + '\n')
 
 
+def read_json(path):
+    """The JSON object in `path`, or None when it does not exist; an unreadable file is a UserError."""
+    if not os.path.exists(path):
+        return None
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError) as e:
+        raise UserError(f'{path} is unreadable ({e}); delete it and rerun the command') from e
+
+
 def write_text(path, text):
     with atomic_path(path) as tmp:
         tmp.write_text(text)

@@ -89,8 +89,10 @@ class PlannerConfig:
     replan_every: int = 8  # environment steps between replanning calls (a dense plan spans H - 1 = 31)
     avoid_jumps: bool = False  # stay out of the data's teleporters whose exits vary (data/jumps, control/hazards)
     travel_bound: bool = False  # no waypoint distance shorter than its xy at the data's fast step (control/waypoints)
+    line_of_sight: bool = False  # the coarse level's target in sight through the data's support (control/sight)
     jump_margin: float = 0.5  # position units kept clear around such a teleporter's disc (maze cells are 4 wide)
     action_gain: float = 1.0  # executed action = clip(gain * planned action) (control/closed_loop.py says why)
+    action_smooth: int = 1  # executed action k = mean of the planned actions k - w//2 .. k + w//2 (1: as planned)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -19,6 +19,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mcplanner.control import hazards, step_scale, waypoint_graph
+from mcplanner.control import sight as sight_lib
 from mcplanner.control.hierarchy import hierarchical_plan
 from mcplanner.data.step_pairs import moving as moving_pairs
 
@@ -32,6 +33,19 @@ class EpisodeLog:
     first_plan: dict  # for plots: dense/coarse states and subgoal of the first planning call, per env (raw units)
     planner_calls: int
     plan_seconds: float
+
+
+def smooth_actions(actions, width):
+    """[B, H, A] -> [B, H, A]: each action the mean of the planned actions within width // 2 of it (the window
+    shrinks at the plan's ends). width 1 returns the plan's actions."""
+    if width <= 1:
+        return actions
+    h = actions.shape[1]
+    half = width // 2
+    csum = np.concatenate([np.zeros_like(actions[:, :1]), np.cumsum(actions, axis=1)], axis=1)
+    lo = np.maximum(np.arange(h) - half, 0)
+    hi = np.minimum(np.arange(h) + half + 1, h)
+    return (csum[:, hi] - csum[:, lo]) / (hi - lo)[None, :, None]
 
 
 def _padded_rows(active_rows, total):
@@ -56,12 +70,18 @@ def run_episodes(
     waypoints=None,
     step_pairs=None,
     jumps=None,
+    support=None,
 ):
     """`waypoints` [W, obs] raw units (control/waypoints.py), or None. `step_pairs` (a, b, k) raw units
     (data/step_pairs.py): with planner.calibrate_steps, the critic's steps are calibrated on them. `jumps`
     (centres, radii, step) of data/jumps.py: with planner.avoid_jumps, plans stay out of the data's gambles
-    (control/hazards.py); with planner.travel_bound, no distance is shorter than its xy at `step` per step."""
+    (control/hazards.py); with planner.travel_bound, no distance is shorter than its xy at `step` per step.
+    `support` (occupied, origin, cell) of data/support.py: with planner.line_of_sight, waypoint targets stay in
+    sight through it (control/sight.py)."""
     norm = trained.normalizer
+    sight = None
+    if pc.line_of_sight and support is not None and waypoints is not None:
+        sight = sight_lib.make(*support, norm)
     discs = max_step = bound = None
     if pc.avoid_jumps and jumps is not None and len(jumps[0]):
         centres, radii, _ = jumps
@@ -144,6 +164,7 @@ def run_episodes(
                 knots=knots,
                 discs=discs,
                 bound=bound,
+                sight=sight,
             )
             if pc.warm_start:
                 if warm is None:
@@ -152,7 +173,8 @@ def run_episodes(
                 warm[0][live] = np.asarray(coarse.eps)[: len(live)]
                 warm[1][live] = np.asarray(dense.eps)[: len(live)]
             actions = np.zeros((e,) + dense.actions.shape[1:], np.float32)
-            actions[live] = np.asarray(norm.denorm_act(np.asarray(dense.actions)))[: len(live)]
+            planned = np.asarray(norm.denorm_act(np.asarray(dense.actions)))[: len(live)]
+            actions[live] = smooth_actions(planned, pc.action_smooth)
             plan_seconds += time.perf_counter() - t0
             calls += 1
             if first_plan is None:

@@ -56,6 +56,7 @@ def hierarchical_plan(
     knots=None,
     discs=None,
     bound=None,
+    sight=None,
 ):
     """obs, goal [B, obs] normalized -> (dense Plan at stride 1, coarse Plan, coarse stride [B], subgoal [B, obs]).
     `force_stride` fixes the coarse stride instead of choosing it from the critic's distance. `warm`: the
@@ -65,7 +66,8 @@ def hierarchical_plan(
     distances to each goal and to each other (control/waypoint_graph.py, with planner.waypoint_edge > 0);
     `knots`: the critic's steps calibrated to real ones (control/step_scale.py, with planner.calibrate_steps).
     `discs`: the data's gambles, which plans at both levels stay out of (control/hazards.py, planner.avoid_jumps).
-    `bound` (xy std, max_step): the waypoint choice's travel bound (planner.travel_bound)."""
+    `bound` (xy std, max_step): the waypoint choice's travel bound (planner.travel_bound). `sight`
+    (control/sight.py): the waypoint choice's line of sight (planner.line_of_sight)."""
     k_coarse, k_dense = jax.random.split(rng)
     dense_span = pm.horizon - 1
     if waypoints is not None and pm.critic_net is not None:
@@ -81,6 +83,7 @@ def hierarchical_plan(
             edge=float(pc.waypoint_edge),
             knots=knots,
             bound=bound,
+            sight=sight,
         )
     else:
         distance = estimated_distance(pm, critic_params, obs, goal, max(strides))

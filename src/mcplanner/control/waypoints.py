@@ -13,6 +13,7 @@ along a graph of the waypoints instead of by the critic's direct estimate (contr
 import jax
 import jax.numpy as jnp
 
+from mcplanner.control import sight as sight_lib
 from mcplanner.control import step_scale
 
 FIRST_HOPS = 16  # with a graph: the nearest waypoints (within `edge`) through which a path may leave the state
@@ -26,7 +27,20 @@ def pair_steps(pm, critic_params, a, b, knots=None):
     return steps.reshape(n, m)
 
 
-def choose(pm, critic_params, obs, goal, waypoints, reach, to_goal=None, graph=None, edge=0.0, knots=None, bound=None):
+def choose(
+    pm,
+    critic_params,
+    obs,
+    goal,
+    waypoints,
+    reach,
+    to_goal=None,
+    graph=None,
+    edge=0.0,
+    knots=None,
+    bound=None,
+    sight=None,
+):
     """obs, goal [B, obs], waypoints [W, obs] (normalized) -> (target [B, obs], its estimated steps [B]).
     The goal itself where it is within `reach` steps, else the reachable waypoint nearest the goal. With the
     waypoint graph (control/waypoint_graph.py: `to_goal` [B, W] each waypoint's path length to the goal,
@@ -35,7 +49,9 @@ def choose(pm, critic_params, obs, goal, waypoints, reach, to_goal=None, graph=N
     only within `edge` steps. So a waypoint behind a wall is neither "reachable" nor "near the goal".
     `knots`: every critic estimate in real steps (control/step_scale.py), and so are `reach` and `edge`.
     `bound` (xy std [2], max_step): every direct estimate at least the steps its xy distance takes at max_step
-    per step (planner.travel_bound; control/waypoint_graph.travel_bound)."""
+    per step (planner.travel_bound; control/waypoint_graph.travel_bound). `sight` (control/sight.py, with
+    planner.line_of_sight): the target must be in sight through the data's support; a goal out of sight goes
+    through the best waypoint in sight, where one of the SIGHT_CANDIDATES best reachable ones is."""
     b, w = obs.shape[0], waypoints.shape[0]
 
     d_goal = step_scale.critic_steps(pm, critic_params, obs, goal, knots)  # [B]
@@ -61,6 +77,13 @@ def choose(pm, critic_params, obs, goal, waypoints, reach, to_goal=None, graph=N
         jnp.argmin(d_sw + d_wg, axis=1),
     )
     far = d_goal > reach
+    if sight is not None:
+        ranked = jnp.where(reachable, d_wg, jnp.inf)
+        neg, cand = jax.lax.top_k(-ranked, min(sight_lib.SIGHT_CANDIDATES, w))  # [B, k], best first
+        seen = sight_lib.in_sight(sight, obs[:, None], waypoints[cand]) & jnp.isfinite(neg)
+        has = seen.any(axis=1)
+        pick = jnp.where(has, cand[jnp.arange(b), jnp.argmax(seen, axis=1)], pick)
+        far = far | (has & ~sight_lib.in_sight(sight, obs, goal))
     target = jnp.where(far[:, None], waypoints[pick], goal)
     distance = jnp.where(far, d_sw[jnp.arange(b), pick], d_goal)
     return target, distance

@@ -8,7 +8,7 @@ import jax
 import numpy as np
 
 from mcplanner.control.closed_loop import run_episodes
-from mcplanner.data import jumps, step_pairs, waypoints
+from mcplanner.data import jumps, step_pairs, support, waypoints
 from mcplanner.data.registry import get_spec
 from mcplanner.planners.mcplanner import planner_model
 
@@ -33,6 +33,7 @@ def run_planned_episodes(trained, envs, resets, pc, seed, max_steps, show_progre
     )
     pairs = step_pairs.ensure(trained.workdir, trained.dataset) if points is not None and pc.calibrate_steps else None
     gambles = jumps.ensure(trained.workdir, trained.dataset) if pc.avoid_jumps or pc.travel_bound else None
+    grid = support.ensure(trained.workdir, trained.dataset) if points is not None and pc.line_of_sight else None
     log = run_episodes(
         envs,
         resets,
@@ -46,6 +47,7 @@ def run_planned_episodes(trained, envs, resets, pc, seed, max_steps, show_progre
         waypoints=points,
         step_pairs=pairs,
         jumps=gambles,
+        support=grid,
     )
     for env in envs:
         env.close()

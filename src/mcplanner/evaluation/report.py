@@ -12,16 +12,21 @@ from mcplanner.evaluation.plots import plot_episodes, plot_plan, plot_success_ba
 from mcplanner.evaluation.protocol import evaluate, make_eval_env
 from mcplanner.evaluation.reference import PUBLISHED
 from mcplanner.evaluation.tables import results_table
-from mcplanner.storage import write_json, write_text
+from mcplanner.storage import read_json, write_json, write_text
 from mcplanner.training.components import load_trained
+from mcplanner.training.loop import CLOCK
 
 
 def train_minutes(workdir):
-    """Wall minutes of all training calls of a run: GCTM (with any critic phase) and `--critic-only` calls."""
-    total = 0.0
-    for path in glob.glob(os.path.join(workdir, 'train_summary_*.json')):
-        with open(path) as f:
-            total += json.load(f)['minutes_this_call']
+    """Wall minutes of all training calls of a run: GCTM (with any critic phase) and `--critic-only` calls. The
+    GCTM's come from RUN/train_clock.json (up to the latest checkpoint, killed calls included) where the run has
+    one, else from the calls' summaries (a killed call wrote none)."""
+    clock = read_json(os.path.join(workdir, CLOCK))
+    total = 0.0 if clock is None else clock['minutes']
+    if clock is None:
+        for path in glob.glob(os.path.join(workdir, 'train_summary_*.json')):
+            with open(path) as f:
+                total += json.load(f)['minutes_this_call']
     for path in glob.glob(os.path.join(workdir, 'critic_summary_*.json')):
         with open(path) as f:
             total += json.load(f)['critic_minutes_this_call']

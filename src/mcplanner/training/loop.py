@@ -14,7 +14,7 @@ from mcplanner.data.sampler import GoalSampler, WindowSampler
 from mcplanner.errors import UserError
 from mcplanner.gctm.model import make_gctm
 from mcplanner.gctm.time_grid import num_steps
-from mcplanner.storage import write_json
+from mcplanner.storage import read_json, write_json
 from mcplanner.training import checkpoint
 from mcplanner.training.components import critic_alongside, init_state, preconditioning_stats
 from mcplanner.training.critic_loop import train_critic
@@ -33,6 +33,9 @@ def _as_jax(batch):
 def batch_rng(seed, step, stream):
     """The numpy RNG for one step's data: a pure function of (seed, step), so resumed runs see the same data."""
     return np.random.default_rng([seed, step, stream])
+
+
+CLOCK = 'train_clock.json'
 
 
 def train(
@@ -132,6 +135,12 @@ def train(
         tensorboard_dir=os.path.join(workdir, 'tb') if tensorboard else None,
     )
 
+    # RUN/train_clock.json: the run's training minutes up to its latest checkpoint, so that a call killed
+    # before its summary (a session's end) still counts. Unknown (None) for a run resumed without one.
+    clock = read_json(os.path.join(workdir, CLOCK)) if resuming else None
+    minutes_before = 0.0 if not resuming else (clock['minutes'] if clock and clock['step'] == start_step else None)
+    critic_minutes = critic_summary.get('critic_minutes_this_call', 0.0)
+
     static = dict(gctm=gctm, train_config=tc, act_dim=act_dim)
     last_good = start_step
     end = tc.steps if stop_after is None else min(tc.steps, start_step + stop_after)
@@ -179,6 +188,9 @@ def train(
         if done % tc.ckpt_every == 0 or done == end:
             checkpoint.save(mngr, done, state, record)
             last_good = done
+            if minutes_before is not None:
+                minutes = minutes_before + critic_minutes + (time.time() - t0) / 60
+                write_json(os.path.join(workdir, CLOCK), {'step': done, 'minutes': round(minutes, 3)})
         bar.update(1)
     bar.close()
     minutes = (time.time() - t0) / 60

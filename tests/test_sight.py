@@ -1,0 +1,79 @@
+"""Line of sight through the data's support: the occupancy grid, the segment check, and the waypoint choice."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mcplanner.control import sight as sight_lib
+from mcplanner.control import waypoints as choice
+from mcplanner.data import support
+from mcplanner.data.normalizer import Normalizer
+from mcplanner.errors import UserError
+from test_waypoints import PM
+
+IDENTITY = Normalizer(
+    obs_mean=np.zeros(2, np.float32),
+    obs_std=np.ones(2, np.float32),
+    act_mean=np.zeros(1, np.float32),
+    act_std=np.ones(1, np.float32),
+)
+
+
+def l_shaped_rows():
+    """Data along an L: the corridor y in [0, 1), x in [0, 4), then x in [3, 4), y in [0, 4)."""
+    g = np.arange(0.05, 4.0, 0.1)
+    bottom = np.stack(np.meshgrid(g, g[:10]), -1).reshape(-1, 2)
+    right = np.stack(np.meshgrid(g[30:], g), -1).reshape(-1, 2)
+    return np.concatenate([bottom, right])
+
+
+def test_grid_marks_exactly_the_visited_cells_with_a_free_margin():
+    occupied, origin = support.grid(np.array([[0.1, 0.1], [1.2, 0.3], [1.3, 0.2]]), cell=0.5)
+    np.testing.assert_allclose(origin, [-0.5, -0.5])
+    assert occupied.shape == (5, 3)
+    np.testing.assert_array_equal(np.argwhere(occupied), [[1, 1], [3, 1]])
+    with pytest.raises(ValueError, match='finite'):
+        support.grid(np.array([[0.0, np.nan]]))
+
+
+def test_segments_along_the_corridor_are_in_sight_the_corner_cut_is_not():
+    occupied, origin = support.grid(l_shaped_rows(), cell=0.5)
+    s = sight_lib.make(occupied, origin, 0.5, IDENTITY)
+    a = jnp.array([[0.5, 0.5], [0.5, 0.5], [3.5, 0.5], [0.5, 0.5]])
+    b = jnp.array([[3.5, 0.5], [3.5, 3.5], [3.5, 3.5], [9.0, 0.5]])
+    # along the bottom, up the right side: in sight; the diagonal through the corner's wall, and a point beyond
+    # the grid: not.
+    np.testing.assert_array_equal(sight_lib.in_sight(s, a, b), [True, False, True, False])
+    # Normalized inputs are mapped back to raw xy with the normalizer's mean and std.
+    scaled = Normalizer(np.ones(2, np.float32), np.full(2, 2.0, np.float32), IDENTITY.act_mean, IDENTITY.act_std)
+    t = sight_lib.make(occupied, origin, 0.5, scaled)
+    np.testing.assert_array_equal(sight_lib.in_sight(t, (a - 1.0) / 2.0, (b - 1.0) / 2.0), [True, False, True, False])
+
+
+def test_choose_with_sight_routes_round_the_corner():
+    occupied, origin = support.grid(l_shaped_rows(), cell=0.5)
+    s = sight_lib.make(occupied, origin, 0.5, IDENTITY)
+    points = jnp.array([[3.5, 0.5], [2.0, 0.5], [3.5, 2.0]])
+    obs, goal = jnp.array([[0.5, 0.5]]), jnp.array([[3.5, 3.5]])  # 42 steps by the line, 60 round the corner
+    blind, _ = choice.choose(PM, None, obs, goal, points, reach=45.0)
+    np.testing.assert_allclose(blind[0], goal[0])  # the critic's straight line says the goal is within reach
+    target, dist = choice.choose(PM, None, obs, goal, points, reach=45.0, sight=s)
+    # Out of sight: the goal goes through a waypoint; [3.5, 2.0] is nearest the goal but behind the corner,
+    # so the corner [3.5, 0.5] (30 steps away) is the target.
+    np.testing.assert_allclose(target[0], [3.5, 0.5])
+    np.testing.assert_allclose(dist[0], 30.0, rtol=1e-3)
+    # From the corner the goal is in sight and within reach: the goal itself.
+    target, _ = choice.choose(PM, None, jnp.array([[3.5, 0.5]]), goal, points, reach=45.0, sight=s)
+    np.testing.assert_allclose(target[0], goal[0])
+
+
+def test_support_is_saved_and_a_corrupt_file_is_refused(tmp_path):
+    occupied, origin = support.grid(l_shaped_rows())
+    support.save(str(tmp_path), occupied, origin)
+    got = support.load(str(tmp_path))
+    np.testing.assert_array_equal(got[0], occupied)
+    np.testing.assert_allclose(got[1], origin)
+    assert got[2] == support.CELL
+    (tmp_path / support.FILE).write_bytes(b'not an npz')
+    with pytest.raises(UserError, match='delete it and rerun'):
+        support.load(str(tmp_path))
