@@ -77,3 +77,24 @@ def test_support_is_saved_and_a_corrupt_file_is_refused(tmp_path):
     (tmp_path / support.FILE).write_bytes(b'not an npz')
     with pytest.raises(UserError, match='delete it and rerun'):
         support.load(str(tmp_path))
+
+
+def test_graph_edges_and_last_hops_out_of_sight_are_dropped():
+    from mcplanner.control import waypoint_graph
+
+    occupied, origin = support.grid(l_shaped_rows(), cell=0.5)
+    s = sight_lib.make(occupied, origin, 0.5, IDENTITY)
+    points = np.array([[1.5, 0.5], [3.5, 0.5], [3.5, 2.5]], np.float32)  # A, the corner C, B
+    blind = waypoint_graph.graph_distances(PM, None, points, edge=30.0)
+    np.testing.assert_allclose(blind[0, 2], 10 * np.sqrt(8.0), rtol=1e-3)  # A -> B across the inner corner
+    seen = waypoint_graph.graph_distances(PM, None, points, edge=30.0, sight=s)
+    np.testing.assert_allclose(seen[0, 2], 40.0, rtol=1e-3)  # round it: A -> C -> B
+    np.testing.assert_allclose(seen[0, 1], 20.0, rtol=1e-3)
+    # A goal inside the corner's wall (where the data never was): every last hop to it is out of sight, though
+    # the critic puts it 10 steps from B and 22 from A.
+    goal = np.array([[2.5, 2.5]], np.float32)
+    to_goal = waypoint_graph.distance_to_goals(PM, None, points, seen, goal, edge=30.0, sight=s)
+    assert (to_goal >= waypoint_graph.UNCONNECTED).all()
+    goal = np.array([[3.5, 3.5]], np.float32)
+    to_goal = waypoint_graph.distance_to_goals(PM, None, points, seen, goal, edge=30.0, sight=s)
+    np.testing.assert_allclose(to_goal[0], [50.0, 30.0, 10.0], rtol=1e-3)  # A -> C -> B -> goal

@@ -117,7 +117,7 @@ def run_episodes(
         t0 = time.perf_counter()
         xy = None if max_step is None else waypoints  # bound the graph's hops by travel (planner.travel_bound)
         graph = waypoint_graph.graph_distances(
-            pm, trained.critic_params, waypoints_n, pc.waypoint_edge, knots, xy=xy, max_step=max_step
+            pm, trained.critic_params, waypoints_n, pc.waypoint_edge, knots, xy=xy, max_step=max_step, sight=sight
         )
         to_goal = waypoint_graph.distance_to_goals(
             pm,
@@ -130,6 +130,7 @@ def run_episodes(
             xy=xy,
             goal_xy=goals,
             max_step=max_step,
+            sight=sight,
         )
         graph_seconds = time.perf_counter() - t0
     else:

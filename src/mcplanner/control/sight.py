@@ -3,7 +3,9 @@
 A segment between two states is in sight where every point sampled along it lies in a grid cell the data
 visited. With planner.line_of_sight, control/waypoints.choose only hands the coarse level a target in sight:
 a goal out of sight is routed through a waypoint, and the waypoint is the best in sight (by the graph's
-distance to the goal) among the SIGHT_CANDIDATES best reachable ones.
+distance to the goal) among the SIGHT_CANDIDATES best reachable ones; the waypoint graph's edges, its last hops
+to the goals and the state's first hops into it must be in sight too (control/waypoint_graph.py), so that no
+distance passes through a wall the critic is optimistic about.
 """
 
 import flax

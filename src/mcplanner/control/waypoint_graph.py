@@ -14,6 +14,7 @@ import jax
 import numpy as np
 from scipy.sparse.csgraph import csgraph_from_dense, shortest_path
 
+from mcplanner.control import sight as sight_lib
 from mcplanner.control.waypoints import pair_steps
 
 UNCONNECTED = 1e6  # added to the direct estimate of waypoints the graph does not connect to a goal
@@ -44,27 +45,60 @@ def travel_bound(steps, a_xy, b_xy, max_step):
     return np.maximum(steps, dist / max_step)
 
 
-def graph_distances(pm, critic_params, waypoints, edge, knots=None, xy=None, max_step=None):
+def out_of_sight(steps, a, b, edge, sight, chunk=65536):
+    """`steps` [n, m] with the pairs within `edge` whose segment a_i -> b_j (normalized) leaves the data's
+    support (control/sight.py) set to inf; unchanged without `sight`. Only the short pairs are checked."""
+    if sight is None:
+        return steps
+    i, j = np.nonzero(steps <= edge)
+    a, b = np.asarray(a, np.float32), np.asarray(b, np.float32)
+    seen = np.concatenate(
+        [
+            np.asarray(sight_lib.in_sight(sight, a[i[k : k + chunk]], b[j[k : k + chunk]]))
+            for k in range(0, len(i), chunk)
+        ]
+        or [np.zeros(0, bool)]
+    )
+    steps = steps.copy()
+    steps[i[~seen], j[~seen]] = np.inf
+    return steps
+
+
+def graph_distances(pm, critic_params, waypoints, edge, knots=None, xy=None, max_step=None, sight=None):
     """All-pairs shortest paths [W, W] (steps) over the waypoints, joined where the critic says <= edge steps
-    (given their raw `xy` and `max_step`, each hop at least travel_bound's steps)."""
+    (given their raw `xy` and `max_step`, each hop at least travel_bound's steps; given `sight`, only hops in
+    sight through the data's support)."""
     steps = pairwise_steps(pm, critic_params, waypoints, waypoints, knots=knots)
     if xy is not None:
         steps = travel_bound(steps, xy, xy, max_step)
     np.fill_diagonal(steps, np.inf)
+    steps = out_of_sight(steps, waypoints, waypoints, edge, sight)
     weights = np.where(steps <= edge, np.maximum(steps, 1e-3), np.inf)  # a zero weight would read as "no edge"
     dist = shortest_path(csgraph_from_dense(weights, null_value=np.inf), method='D', directed=True)
     return dist.astype(np.float32)
 
 
 def distance_to_goals(
-    pm, critic_params, waypoints, paths, goals, edge, chunk=8, knots=None, xy=None, goal_xy=None, max_step=None
+    pm,
+    critic_params,
+    waypoints,
+    paths,
+    goals,
+    edge,
+    chunk=8,
+    knots=None,
+    xy=None,
+    goal_xy=None,
+    max_step=None,
+    sight=None,
 ):
     """[E, W] steps from every waypoint to each goal: the graph's path to a waypoint within `edge` steps of the
     goal, then that last hop (bounded like the graph's edges, given raw `xy`, `goal_xy` and `max_step`). A
     waypoint with no such path ranks behind every connected one, by the critic's direct estimate (1e6 steps
-    more)."""
+    more). Given `sight`, the last hop must be in sight through the data's support."""
     direct = pairwise_steps(pm, critic_params, waypoints, goals, knots=knots)  # [W, E]
     hop = direct if xy is None else travel_bound(direct, xy, goal_xy, max_step)
+    hop = out_of_sight(hop, waypoints, goals, edge, sight)
     last = np.where(hop <= edge, hop, np.inf).T  # [E, W]
     out = np.empty_like(last)
     for i in range(0, len(last), chunk):  # min-plus product paths (x) last, a few goals at a time

@@ -66,6 +66,8 @@ def choose(
     else:
         d_wg = to_goal
         neg, first = jax.lax.top_k(-jnp.where(d_sw <= edge, d_sw, jnp.inf), min(FIRST_HOPS, w))  # [B, k]
+        if sight is not None:  # a first hop out of sight is no hop
+            neg = jnp.where(sight_lib.in_sight(sight, obs[:, None], waypoints[first]), neg, -jnp.inf)
         along = jnp.min(-neg[:, :, None] + graph[first], axis=1)  # [B, W] state -> first hop -> waypoint
         d_sw = jnp.where(jnp.isfinite(-neg).any(axis=1, keepdims=True), along, d_sw)  # no first hop: the critic
         via = jnp.min(d_sw + to_goal, axis=1)
