@@ -226,3 +226,16 @@ def test_progress_scores_the_value_where_the_executed_part_ends():
     )
     at2 = critic_feasibility(pm, None, dense.states) - np.linalg.norm(np.asarray(dense.states)[:, 2] - 1.0, axis=-1)
     np.testing.assert_allclose(dense.value, at2, rtol=1e-5)
+
+
+def test_a_run_plans_with_its_named_configs_current_planner():
+    from mcplanner import configs
+
+    old = dataclasses.replace(
+        configs.load('cpu'), planner=dataclasses.replace(configs.load('cpu').planner, waypoint_draw='random')
+    )  # as a run saved before the cpu planner took the cover
+    pc = configs.planner_of(old, {'planner.waypoints': 4096})
+    assert pc.waypoint_draw == 'cover' and pc.avoid_jumps and pc.waypoints == 4096
+    custom = dataclasses.replace(old, name='mine')  # not a named config: the run's own planner
+    assert configs.planner_of(custom).waypoint_draw == 'random'
+    assert configs.planner_of(custom, {'planner.waypoints': 8}).waypoints == 8

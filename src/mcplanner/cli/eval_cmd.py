@@ -27,7 +27,8 @@ def add_parser(sub):
         action='append',
         default=[],
         metavar='planner.KEY=VALUE',
-        help='override planner settings, e.g. --set planner.num_candidates=32',
+        help='override planner settings, e.g. --set planner.num_candidates=32 (the base is the current planner '
+        "of the run's named config, e.g. configs/cpu.json)",
     )
     p.add_argument('--no-progress', action='store_true')
     p.set_defaults(func=run)
@@ -45,7 +46,7 @@ def run(args):
     overrides = configs.parse_overrides(args.overrides)
     if any(not k.startswith('planner.') for k in overrides):
         raise UserError('eval only takes planner.* overrides; training settings are fixed by the checkpoint')
-    planner = configs.apply_overrides(first.config, overrides).planner
+    planner = configs.planner_of(first.config, overrides)
     ec = first.config.eval
     tasks = tuple(args.tasks or ec.tasks)
     bad = [t for t in tasks if not 1 <= t <= 5]

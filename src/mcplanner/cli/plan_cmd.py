@@ -7,6 +7,7 @@ import time
 import jax
 import numpy as np
 
+from mcplanner import configs
 from mcplanner.control.hierarchy import hierarchical_plan
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.errors import UserError
@@ -77,7 +78,7 @@ def run(args):
     env.close()
     pm = planner_model(trained)
     norm = trained.normalizer
-    pc = trained.config.planner
+    pc = configs.planner_of(trained.config)
     strides = tuple(trained.strides)
     if args.stride is not None and args.stride not in strides:
         raise UserError(f'--stride {args.stride}: this run was trained on strides {list(strides)}')

@@ -171,6 +171,15 @@ def load(name, overrides=None):
     return apply_overrides(config, overrides or {})
 
 
+def planner_of(run_config, overrides=None):
+    """The planner a trained run plans with: the current planner of its named config (the `cpu` planner of
+    today, not of the day it trained: planner settings do not change training), else the run's own, with
+    `overrides` ('planner.KEY' -> value) applied."""
+    if run_config.name in NAMED:
+        return load(run_config.name, overrides).planner
+    return apply_overrides(run_config, overrides or {}).planner
+
+
 def from_dict(d):
     """Rebuilds a Config saved with `to_dict` (checkpoints, run folders). Keys that this version no longer has
     (saved by an older one) are dropped; every current key not in `d` keeps its default."""

@@ -7,6 +7,7 @@ import gymnasium
 import jax
 import numpy as np
 
+from mcplanner import configs
 from mcplanner.control.closed_loop import run_episodes
 from mcplanner.data import jumps, step_pairs, support, waypoints
 from mcplanner.data.registry import get_spec
@@ -56,7 +57,7 @@ def run_planned_episodes(trained, envs, resets, pc, seed, max_steps, show_progre
 
 def evaluate(trained, tasks, episodes_per_task, seed, planner_config=None, show_progress=True):
     """Returns per-task success rates (%) and the raw episode log of one evaluation seed."""
-    pc = planner_config or trained.config.planner
+    pc = planner_config or configs.planner_of(trained.config)
     spec = get_spec(trained.dataset)
     envs, resets, task_of = [], [], []
     for task in tasks:

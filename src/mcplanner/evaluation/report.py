@@ -6,7 +6,7 @@ import os
 
 import numpy as np
 
-from mcplanner import hardware
+from mcplanner import configs, hardware
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.evaluation.plots import plot_episodes, plot_plan, plot_success_bars
 from mcplanner.evaluation.protocol import evaluate, make_eval_env
@@ -90,7 +90,7 @@ def evaluate_runs(
         'eval_seed': eval_seed,
         'episodes_per_task': episodes_per_task,
         'config': trained.config.name,
-        'planner': trained.config.planner.__dict__ if planner_config is None else planner_config.__dict__,
+        'planner': (planner_config or configs.planner_of(trained.config)).__dict__,
         'command': command,
         'train_minutes': [r['train_minutes'] for r in runs],
         'eval_minutes': [round(r['eval_minutes'], 2) for r in runs],
