@@ -17,7 +17,7 @@ import sys
 import numpy as np
 
 from mcplanner import hardware
-from mcplanner.configs import apply_overrides, parse_overrides
+from mcplanner.configs import parse_overrides, planner_of
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.evaluation.protocol import make_eval_env, run_planned_episodes
 from mcplanner.storage import write_json
@@ -72,7 +72,7 @@ def main():
     p.add_argument('--plot', default=None)
     args = p.parse_args()
     tm = load_trained(args.checkpoint)
-    pc = apply_overrides(tm.config, parse_overrides(args.set)).planner
+    pc = planner_of(tm.config, parse_overrides(args.set))
     env = make_eval_env(tm.dataset)
     geo = MazeGeometry.from_env(env)
     env.close()

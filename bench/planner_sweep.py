@@ -73,7 +73,7 @@ def main():
     args = p.parse_args()
     t0 = time.time()
     runs = [load_trained(d) for d in args.checkpoint]
-    base = configs.apply_overrides(runs[0].config, configs.parse_overrides(args.overrides)).planner
+    base = configs.planner_of(runs[0].config, configs.parse_overrides(args.overrides))
     rows, done = [], {}
     for axis in args.axes:
         for value in AXES[axis]:
