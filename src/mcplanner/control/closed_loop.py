@@ -76,8 +76,8 @@ def run_episodes(
     (data/step_pairs.py): with planner.calibrate_steps, the critic's steps are calibrated on them. `jumps`
     (centres, radii, step) of data/jumps.py: with planner.avoid_jumps, plans stay out of the data's gambles
     (control/hazards.py); with planner.travel_bound, no distance is shorter than its xy at `step` per step.
-    `support` (occupied, origin, cell) of data/support.py: with planner.line_of_sight, waypoint targets stay in
-    sight through it (control/sight.py)."""
+    `support` (occupied, origin, cell) of data/support.py: with planner.line_of_sight, waypoint targets and the
+    graph's hops stay in sight through it (control/sight.py)."""
     norm = trained.normalizer
     sight = None
     if pc.line_of_sight and support is not None and waypoints is not None:
