@@ -98,3 +98,14 @@ def test_graph_edges_and_last_hops_out_of_sight_are_dropped():
     goal = np.array([[3.5, 3.5]], np.float32)
     to_goal = waypoint_graph.distance_to_goals(PM, None, points, seen, goal, edge=30.0, sight=s)
     np.testing.assert_allclose(to_goal[0], [50.0, 30.0, 10.0], rtol=1e-3)  # A -> C -> B -> goal
+
+
+def test_training_saves_the_grid_and_ensure_rebuilds_it_for_older_runs(tiny_run, data_dir, tmp_path):
+    saved = support.load(tiny_run)
+    assert saved is not None and saved[0].any()
+    old = tmp_path / 'old_run'
+    old.mkdir()
+    got = support.ensure(str(old), 'pointmaze-medium-navigate-v0', dataset_dir=data_dir)
+    np.testing.assert_array_equal(got[0], saved[0])
+    np.testing.assert_allclose(got[1], saved[1])
+    assert got[2] == saved[2] == support.CELL

@@ -1,7 +1,6 @@
 """Evaluate one or more trained runs (training seeds) and write results.json, table.md and PNG plots."""
 
 import glob
-import json
 import os
 
 import numpy as np
@@ -22,14 +21,12 @@ def train_minutes(workdir):
     GCTM's come from RUN/train_clock.json (up to the latest checkpoint, killed calls included) where the run has
     one, else from the calls' summaries (a killed call wrote none)."""
     clock = read_json(os.path.join(workdir, CLOCK))
-    total = 0.0 if clock is None else clock['minutes']
-    if clock is None:
-        for path in glob.glob(os.path.join(workdir, 'train_summary_*.json')):
-            with open(path) as f:
-                total += json.load(f)['minutes_this_call']
+    if clock is not None:
+        total = clock['minutes']
+    else:
+        total = sum(read_json(p)['minutes_this_call'] for p in glob.glob(os.path.join(workdir, 'train_summary_*.json')))
     for path in glob.glob(os.path.join(workdir, 'critic_summary_*.json')):
-        with open(path) as f:
-            total += json.load(f)['critic_minutes_this_call']
+        total += read_json(path)['critic_minutes_this_call']
     return round(total, 2)
 
 
@@ -40,7 +37,8 @@ def evaluate_runs(
     plots_made = []
     for w_idx, workdir in enumerate(workdirs):
         trained = load_trained(workdir)
-        result, log, task_of = evaluate(trained, tasks, episodes_per_task, eval_seed, planner_config, show_progress)
+        pc = planner_config or configs.planner_of(trained.config)
+        result, log, task_of = evaluate(trained, tasks, episodes_per_task, eval_seed, pc, show_progress)
         result['workdir'] = workdir
         result['train_seed'] = trained.config.train.seed
         result['train_minutes'] = train_minutes(workdir)
@@ -90,7 +88,7 @@ def evaluate_runs(
         'eval_seed': eval_seed,
         'episodes_per_task': episodes_per_task,
         'config': trained.config.name,
-        'planner': (planner_config or configs.planner_of(trained.config)).__dict__,
+        'planner': pc.__dict__,
         'command': command,
         'train_minutes': [r['train_minutes'] for r in runs],
         'eval_minutes': [round(r['eval_minutes'], 2) for r in runs],

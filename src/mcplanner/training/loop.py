@@ -9,7 +9,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mcplanner import hardware
-from mcplanner.data import files, jumps, step_pairs, waypoints
+from mcplanner.data import files, jumps, step_pairs, support, waypoints
 from mcplanner.data.sampler import GoalSampler, WindowSampler
 from mcplanner.errors import UserError
 from mcplanner.gctm.model import make_gctm
@@ -73,6 +73,8 @@ def train(
         )
     if jumps.load(workdir) is None:  # the data's teleporters whose exits vary, for planner.avoid_jumps
         jumps.save(workdir, *jumps.of(train_arrays['observations'], train_arrays['terminals']))
+    if support.load(workdir) is None:  # the cells the data visited, for planner.line_of_sight
+        support.save(workdir, *support.grid(train_arrays['observations']))
     try:
         val_sampler = WindowSampler(
             val_arrays['observations'],
