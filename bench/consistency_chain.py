@@ -77,8 +77,7 @@ def main():
             + '  '.join(f't={t}: {g1[str(t)]["states"]:.4f}/{g1[str(t)]["actions"]:.4f}' for t in TIMES)
             + f'  spread {row["spread_G(x1,1,0)"]:.3f} (data {row["spread_data_around_line"]:.3f})'
         )
-    out['hardware'] = hardware.describe()
-    out['command'] = 'python bench/consistency_chain.py --checkpoint ' + args.checkpoint
+    out.update(hardware.provenance())
     if args.out:
         write_json(args.out, out)
 

@@ -17,7 +17,6 @@ at their goal for most of their 201 steps).
 """
 
 import argparse
-import sys
 
 import jax.numpy as jnp
 import numpy as np
@@ -138,8 +137,7 @@ def main():
         ),
         'critic_steps_at_episode_offsets': along,
         'critic_steps_at_episode_offsets_moving': along_moving,
-        'hardware': hardware.describe(),
-        'command': 'python bench/critic_quality.py ' + ' '.join(sys.argv[1:]),
+        **hardware.provenance(),
     }
     for k, v in out.items():
         print(f'{k}: {v:.3f}' if isinstance(v, float) else f'{k}: {v}')

@@ -11,7 +11,6 @@ mean speed is printed beside them. With --plot, the paths on the maze.
 """
 
 import argparse
-import sys
 
 import numpy as np
 
@@ -105,8 +104,7 @@ def main():
                 'success': float(log.success.mean()),
                 'data_mean_speed': speed,
                 'overrides': args.set,
-                'hardware': hardware.describe(),
-                'command': 'python bench/episode_speed.py ' + ' '.join(sys.argv[1:]),
+                **hardware.provenance(),
             },
         )
 

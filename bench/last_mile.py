@@ -12,7 +12,6 @@ cell: the executed path and the first dense plan.
 """
 
 import argparse
-import sys
 
 import numpy as np
 
@@ -106,8 +105,7 @@ def main():
                 'max_steps': args.max_steps,
                 'by_cells': rows,
                 'overrides': args.set,
-                'hardware': hardware.describe(),
-                'command': 'python bench/last_mile.py ' + ' '.join(sys.argv[1:]),
+                **hardware.provenance(),
             },
         )
 

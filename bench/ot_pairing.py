@@ -9,7 +9,6 @@ deviation from its straight line and its latent (0 on average for random pairs).
 """
 
 import argparse
-import sys
 import time
 
 import jax
@@ -74,8 +73,7 @@ def main():
             k: {n: float(np.mean(v)) for n, v in d.items()} for k, d in by_stride.items() if d['ot']
         },
         'ms_per_pairing': 1000.0 * seconds / max(args.batches - 1, 1),
-        'hardware': hardware.describe(),
-        'command': 'python bench/ot_pairing.py ' + ' '.join(sys.argv[1:]),
+        **hardware.provenance(),
     }
     print(
         f'transport cost E||x0 - x1||^2 per element: OT {out["transport_cost_ot"]:.5f}, random '

@@ -1,6 +1,7 @@
 """Decision latency: MCPlanner (N 16, K 5, r 2) vs a Diffuser-style 100-step sampler on the same backbone.
 The planner is timed with the config's planner.endpoint and with both endpoints (chain, jump) side by side, and
-the two-level decision with and without routing through a 1,024-waypoint graph.
+the two-level decision with and without routing through a 1,024-waypoint graph, and routed as the config's
+own planner routes (its edge and reach, line of sight through a support grid).
 
     python bench/plan_bench.py [--configs cpu paper] [--batch 64] [--out docs/results/plan_bench.json]
 
@@ -11,6 +12,7 @@ the 100-step Euler sampler drawing the same N candidates. All timed round-robin 
 
 import argparse
 import dataclasses
+import functools
 import sys
 import time
 
@@ -19,6 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from mcplanner import configs, hardware
+from mcplanner.control import sight as sight_lib
 from mcplanner.control.hierarchy import hierarchical_plan
 from mcplanner.gctm.model import condition, make_gctm, uniform_stats
 from mcplanner.gctm.prior import linear_prior
@@ -48,6 +51,10 @@ def bench(name, batch, sampler_steps):
     strides = tuple(config.model.strides)
     key = jax.random.PRNGKey(0)
     h, n = config.model.horizon, pc.num_candidates
+
+    def routed(s, g, pr, kw):
+        dense, *_ = hierarchical_plan(pm, state.ema_params, cp, s, g, key, pc=pr, sigma=sigma, strides=strides, **kw)
+        return dense.actions
 
     def queries(b):
         r = np.random.default_rng(b)
@@ -79,22 +86,19 @@ def bench(name, batch, sampler_steps):
         pts = jnp.asarray(r.normal(size=(WAYPOINTS, OBS)), jnp.float32)
         graph = jnp.asarray(r.uniform(0, 100, size=(WAYPOINTS, WAYPOINTS)), jnp.float32)
         to_goal = jnp.asarray(r.uniform(0, 100, size=(b, WAYPOINTS)), jnp.float32)
-        fns[f'decision_graph_b{b}'] = lambda s=s, g=g, pg=pg, pts=pts, graph=graph, to_goal=to_goal: (
-            hierarchical_plan(
-                pm,
-                state.ema_params,
-                cp,
-                s,
-                g,
-                key,
-                pc=pg,
-                sigma=sigma,
-                strides=strides,
-                waypoints=pts,
-                to_goal=to_goal,
-                graph=graph,
-            )[0].actions
+        # The config's own routed decision: its edge and reach, and line of sight through a support grid the size
+        # of the giant maze's (96 x 72 cells of 0.5; random occupancy: the checks cost the same either way).
+        ps = dataclasses.replace(pc, waypoints=WAYPOINTS, line_of_sight=True)
+        sight = sight_lib.Sight(
+            jnp.asarray(r.uniform(size=(96, 72)) < 0.6),
+            jnp.float32([-4.0, -4.0]),
+            jnp.float32(0.5),
+            jnp.zeros(2, jnp.float32),
+            jnp.full(2, 12.0, jnp.float32),
         )
+        routing = dict(waypoints=pts, to_goal=to_goal, graph=graph)
+        for label, pr, extra in (('graph', pg, {}), ('sight', ps, {'sight': sight})):
+            fns[f'decision_{label}_b{b}'] = functools.partial(routed, s, g, pr, {**routing, **extra})
         x1 = jnp.repeat(linear_prior(s, g, h, ACT), n, axis=0) + sigma * jax.random.normal(key, (b * n, h, OBS + ACT))
         cond = jnp.repeat(condition(s, g, stride), n, axis=0)
         sampler = jax.jit(lambda x, c: euler_sample(gctm, state.ema_params, x, c, sampler_steps))
@@ -111,6 +115,7 @@ def bench(name, batch, sampler_steps):
         'latency_ms_single_query': ms['mcplanner_b1'],
         'latency_ms_decision_single_query': ms['decision_b1'],
         'latency_ms_decision_graph_single_query': ms['decision_graph_b1'],
+        'latency_ms_decision_sight_single_query': ms['decision_sight_b1'],
         'latency_ms_plan_only_single_query': ms['plan_only_b1'],
         'latency_ms_chain_single_query': ms['chain_b1'],
         'latency_ms_jump_single_query': ms['jump_b1'],
@@ -139,13 +144,13 @@ def main():
             f'{r["latency_ms_plan_only_single_query"]:7.2f} ms; scored on the chain / jump '
             f'{r["latency_ms_chain_single_query"]:7.2f} / {r["latency_ms_jump_single_query"]:7.2f} ms; two-level '
             f'decision {r["latency_ms_decision_single_query"]:7.2f} ms (with the waypoint graph '
-            f'{r["latency_ms_decision_graph_single_query"]:7.2f} ms); {args.sampler_steps}-step sampler '
+            f'{r["latency_ms_decision_graph_single_query"]:7.2f} ms, and with line of sight '
+            f'{r["latency_ms_decision_sight_single_query"]:7.2f} ms); {args.sampler_steps}-step sampler '
             f'{r[f"latency_ms_{args.sampler_steps}_step_sampler"]:8.2f} ms -> {r["speedup_vs_sampler"]:.1f}x'
         )
     main_row = rows.get('cpu', next(iter(rows.values())))
     out = {
-        'hardware': hardware.describe(),
-        'command': 'python bench/plan_bench.py ' + ' '.join(sys.argv[1:]),
+        **hardware.provenance(),
         'configs': rows,
         'latency_ms_single_query': main_row['latency_ms_single_query'],
         'latency_ms_100_step_sampler': main_row.get('latency_ms_100_step_sampler'),

@@ -10,7 +10,6 @@ averages over paths it cannot tell apart plans shorter actions than the data's.
 """
 
 import argparse
-import sys
 
 import jax
 import jax.numpy as jnp
@@ -86,8 +85,7 @@ def main():
         'dataset': tm.dataset,
         'queries_per_stride': q,
         'by_stride': rows,
-        'hardware': hardware.describe(),
-        'command': 'python bench/plan_validity.py ' + ' '.join(sys.argv[1:]),
+        **hardware.provenance(),
     }
     if args.out:
         write_json(args.out, out)

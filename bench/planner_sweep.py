@@ -11,7 +11,6 @@ PNG with one panel per axis.
 
 import argparse
 import dataclasses
-import sys
 import time
 
 import numpy as np
@@ -104,8 +103,7 @@ def main():
         'episodes_per_task': args.episodes,
         'eval_seed': args.eval_seed,
         'rows': rows,
-        'command': 'python bench/planner_sweep.py ' + ' '.join(sys.argv[1:]),
-        'hardware': hardware.describe(),
+        **hardware.provenance(),
         'wall_minutes': round((time.time() - t0) / 60, 2),
     }
     if args.out:

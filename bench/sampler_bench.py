@@ -4,7 +4,6 @@ python bench/sampler_bench.py [--dataset pointmaze-medium-navigate-v0] [--out do
 """
 
 import argparse
-import sys
 import time
 
 import numpy as np
@@ -63,8 +62,7 @@ def main():
         'batches_per_s': med['vectorized'],
         'batches_per_s_python_loop': med['python_loop'],
         'speedup_vs_loop': med['vectorized'] / med['python_loop'],
-        'hardware': hardware.describe(),
-        'command': 'python bench/sampler_bench.py ' + ' '.join(sys.argv[1:]),
+        **hardware.provenance(),
     }
     if args.out:
         write_json(args.out, out)

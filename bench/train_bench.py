@@ -99,8 +99,7 @@ def main():
         )
     print(f'measured float32 matmul peak: {peak / 1e9:.1f} GFLOP/s')
     out = {
-        'hardware': hardware.describe(),
-        'command': 'python bench/train_bench.py ' + ' '.join(sys.argv[1:]),
+        **hardware.provenance(),
         'matmul_peak_gflops': peak / 1e9,
         'configs': {r['config']: r for r in rows},
         'wall_s': round(time.time() - t0, 1),

@@ -14,7 +14,6 @@ need more waypoints for the same density.
 """
 
 import argparse
-import sys
 
 import jax.numpy as jnp
 import numpy as np
@@ -135,8 +134,7 @@ def main():
         'edges': rows,
         'routing': {'edge': edge, 'reach': args.reach, 'tasks': tasks},
         'connectivity': {'edge': edge, 'counts': connectivity},
-        'hardware': hardware.describe(),
-        'command': 'python bench/waypoint_graph.py ' + ' '.join(sys.argv[1:]),
+        **hardware.provenance(),
     }
     if args.out:
         write_json(args.out, out)

@@ -80,7 +80,21 @@ def test_end_to_end_tiny(tmp_path, data_dir, monkeypatch, capsys):
     )
     assert os.path.exists(os.path.join(workdir, 'eval', 'results.json'))
     assert main(['plan', 'pointmaze-medium-navigate-v0', '--checkpoint', workdir, '--task', '2']) == 0
-    assert 'decision latency' in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert 'decision latency' in out and 'routed through' not in out
+    routed = [
+        '--set',
+        'planner.waypoints=16',
+        '--set',
+        'planner.waypoint_edge=8',
+        '--set',
+        'planner.line_of_sight=true',
+    ]
+    assert main(['plan', 'pointmaze-medium-navigate-v0', '--checkpoint', workdir, '--task', '2', *routed]) == 0
+    assert 'routed through 16 waypoints' in capsys.readouterr().out  # the eval's first decision, graph and sight
+    bad = ['--set', 'train.steps=1']  # training settings are fixed by the checkpoint
+    assert main(['plan', 'pointmaze-medium-navigate-v0', '--checkpoint', workdir, '--task', '2', *bad]) == 2
+    assert 'only takes planner.* overrides' in capsys.readouterr().err
     assert (
         main(['plan', 'pointmaze-medium-navigate-v0', '--checkpoint', workdir, '--start', '8,0', '--goal', '0,0']) == 2
     )  # (8, 0) is a wall cell of the medium maze
@@ -115,3 +129,14 @@ def test_main_job_runs_with_the_critic_phase(tmp_path, data_dir, capsys):
     r = json.load(open(os.path.join(workdir, 'eval', 'results.json')))
     assert set(r['per_task_success']) == {f'task{k}' for k in range(1, 6)} and r['episodes_per_task'] == 1
     assert '| pointmaze | medium-navigate-v0 |' in out
+
+
+def test_benchmark_provenance_records_the_exact_command(monkeypatch):
+    from mcplanner import hardware
+
+    monkeypatch.chdir(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    rec = hardware.provenance([os.path.abspath('bench/plan_bench.py'), '--configs', 'cpu', '--out', 'a b.json'])
+    assert rec == {
+        'hardware': hardware.describe(),
+        'command': "python bench/plan_bench.py --configs cpu --out 'a b.json'",
+    }

@@ -2,6 +2,8 @@
 
 import os
 import platform
+import shlex
+import sys
 
 
 def describe():
@@ -21,3 +23,9 @@ def describe():
     except Exception:  # jax missing or broken: still describe the CPU
         backend = 'unknown'
     return f'{cpu}, {len(os.sched_getaffinity(0))} cores, jax backend {backend}'
+
+
+def provenance(argv=None):
+    """The machine and the exact command line, the two fields every benchmark's JSON carries."""
+    argv = sys.argv if argv is None else argv
+    return {'hardware': describe(), 'command': shlex.join(['python', os.path.relpath(argv[0]), *argv[1:]])}

@@ -8,11 +8,12 @@ import jax
 import numpy as np
 
 from mcplanner import configs
+from mcplanner.control.closed_loop import prepare_routing
 from mcplanner.control.hierarchy import hierarchical_plan
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.errors import UserError
 from mcplanner.evaluation.plots import plot_plan
-from mcplanner.evaluation.protocol import make_eval_env
+from mcplanner.evaluation.protocol import make_eval_env, routing_data
 from mcplanner.planners.mcplanner import planner_model
 
 
@@ -20,8 +21,10 @@ def add_parser(sub):
     p = sub.add_parser(
         'plan',
         help='plan one start-goal query and save a picture',
-        description='Plan one query with a trained run (pointmaze datasets): prints the decision '
-        'latency (median of repeated calls after compilation) and saves a PNG.',
+        description='Plan one query with a trained run (pointmaze datasets) exactly as `mcplanner eval` makes its '
+        "first decision (the run's planner, routed through its waypoint graph where the planner has one): "
+        'prints the decision latency (median of repeated calls after compilation; the graph is built once '
+        'beforehand, as in an evaluation) and saves a PNG.',
     )
     p.add_argument('dataset')
     p.add_argument('--checkpoint', required=True, metavar='DIR')
@@ -30,6 +33,14 @@ def add_parser(sub):
     p.add_argument('--task', type=int, default=None, help='use the start and goal of OGBench task K (1-5)')
     p.add_argument('--stride', type=int, default=None, help='force the coarse stride (default: from the critic)')
     p.add_argument('--seed', type=int, default=0)
+    p.add_argument(
+        '--set',
+        dest='overrides',
+        action='append',
+        default=[],
+        metavar='KEY=VALUE',
+        help='override planner settings, e.g. --set planner.waypoints=2048 (as in mcplanner eval)',
+    )
     p.add_argument('--out', default=None, help='PNG path (default: DIR/plan.png)')
     p.set_defaults(func=run)
 
@@ -78,11 +89,15 @@ def run(args):
     env.close()
     pm = planner_model(trained)
     norm = trained.normalizer
-    pc = configs.planner_of(trained.config)
+    overrides = configs.parse_overrides(args.overrides)
+    if any(not k.startswith('planner.') for k in overrides):
+        raise UserError('plan only takes planner.* overrides; training settings are fixed by the checkpoint')
+    pc = configs.planner_of(trained.config, overrides)
     strides = tuple(trained.strides)
     if args.stride is not None and args.stride not in strides:
         raise UserError(f'--stride {args.stride}: this run was trained on strides {list(strides)}')
     s, g = norm.norm_obs(start[None]), norm.norm_obs(goal[None])
+    routing = prepare_routing(trained, pm, pc, goal[None], **routing_data(trained, pc))
 
     def call(key):
         return hierarchical_plan(
@@ -96,6 +111,7 @@ def run(args):
             sigma=trained.config.model.prior_sigma,
             strides=strides,
             force_stride=args.stride,
+            **routing.plan_kwargs(np.zeros(1, np.int64)),
         )
 
     key = jax.random.PRNGKey(args.seed)
@@ -123,6 +139,12 @@ def run(args):
         f'r={pc.refine_steps}; coarse + dense level)'
     )
     print(f'coarse stride {int(stride[0])}; coarse keyframes in walls: {walls}/{coarse.states.shape[1]}')
+    if routing.waypoints is not None:
+        target = norm.denorm_obs(np.asarray(coarse.states[0, -1]))
+        print(
+            f'routed through {routing.waypoints.shape[0]} waypoints (graph built once in {routing.seconds:.1f} s); '
+            f'coarse target {target[0]:.2f},{target[1]:.2f}'
+        )
     print(f'picture: {path}')
     del out
     return 0

@@ -57,28 +57,43 @@ def _padded_rows(active_rows, total):
     return np.concatenate([active_rows, np.full(size - len(active_rows), active_rows[0])])
 
 
-def run_episodes(
-    envs,
-    reset_kwargs,
-    trained,
-    pm,
-    pc,
-    strides,
-    rng,
-    max_steps,
-    show_progress=True,
-    waypoints=None,
-    step_pairs=None,
-    jumps=None,
-    support=None,
-):
-    """`waypoints` [W, obs] raw units (control/waypoints.py), or None. `step_pairs` (a, b, k) raw units
-    (data/step_pairs.py): with planner.calibrate_steps, the critic's steps are calibrated on them. `jumps`
-    (centres, radii, step) of data/jumps.py: with planner.avoid_jumps, plans stay out of the data's gambles
-    (control/hazards.py); with planner.travel_bound, no distance is shorter than its xy at `step` per step.
-    `support` (occupied, origin, cell) of data/support.py: with planner.line_of_sight, waypoint targets and the
-    graph's hops stay in sight through it (control/sight.py)."""
+@dataclasses.dataclass
+class Routing:
+    """What a decision uses besides the state and the goal, built once per batch of goals (prepare_routing):
+    the normalized waypoints, their graph and its distances to each goal, the calibrated step knots, the data's
+    gambles, the travel bound and the line of sight. A field is None where the planner does not use it."""
+
+    waypoints: object = None  # [W, obs] normalized
+    graph: object = None  # [W, W]
+    to_goal: object = None  # [E, W], one row per goal
+    knots: object = None
+    discs: object = None
+    bound: object = None
+    sight: object = None
+    seconds: float = 0.0  # building the graph: once per evaluation, not per decision
+
+    def plan_kwargs(self, rows):
+        """hierarchical_plan's routing arguments for the goals in `rows`."""
+        return dict(
+            waypoints=self.waypoints,
+            to_goal=None if self.to_goal is None else self.to_goal[rows],
+            graph=self.graph,
+            knots=self.knots,
+            discs=self.discs,
+            bound=self.bound,
+            sight=self.sight,
+        )
+
+
+def prepare_routing(trained, pm, pc, goals, waypoints=None, step_pairs=None, jumps=None, support=None):
+    """goals [E, obs] raw units. `waypoints` [W, obs] raw units (control/waypoints.py), or None. `step_pairs`
+    (a, b, k) raw units (data/step_pairs.py): with planner.calibrate_steps, the critic's steps are calibrated on
+    them. `jumps` (centres, radii, step) of data/jumps.py: with planner.avoid_jumps, plans stay out of the data's
+    gambles (control/hazards.py); with planner.travel_bound, no distance is shorter than its xy at `step` per
+    step. `support` (occupied, origin, cell) of data/support.py: with planner.line_of_sight, waypoint targets and
+    the graph's hops stay in sight through it (control/sight.py)."""
     norm = trained.normalizer
+    graph = to_goal = None  # the waypoint graph's paths [W, W] and to each goal [E, W], with planner.waypoint_edge
     sight = None
     if pc.line_of_sight and support is not None and waypoints is not None:
         sight = sight_lib.make(*support, norm)
@@ -92,21 +107,7 @@ def run_episodes(
         max_step = float(jumps[2])
         bound = (jnp.asarray(norm.obs_std[:2]), max_step)
     waypoints_n = None if waypoints is None else norm.norm_obs(np.asarray(waypoints, np.float32))
-    obs, goals = [], []
-    for env, kw in zip(envs, reset_kwargs, strict=True):
-        ob, info = env.reset(**kw)
-        obs.append(ob)
-        goals.append(info['goal'])
-    obs, goals = np.asarray(obs, np.float32), np.asarray(goals, np.float32)
-    e = len(envs)
-    active = np.ones(e, bool)
-    success = np.zeros(e, bool)
-    length = np.zeros(e, np.int64)
-    paths = [[o.copy()] for o in obs]
-    goal_n = norm.norm_obs(goals)
-    actions = None
-    warm = None  # per env: the last decision's (coarse eps, dense eps), with planner.warm_start
-    graph = to_goal = None  # [W, W] the waypoint graph's paths and [E, W] to each goal, with planner.waypoint_edge
+    goal_n = norm.norm_obs(np.asarray(goals, np.float32))
     knots = None
     if pc.calibrate_steps and waypoints_n is not None and pm.critic_net is not None:
         if step_pairs is None:
@@ -128,15 +129,50 @@ def run_episodes(
             pc.waypoint_edge,
             knots=knots,
             xy=xy,
-            goal_xy=goals,
+            goal_xy=np.asarray(goals, np.float32),
             max_step=max_step,
             sight=sight,
         )
         graph_seconds = time.perf_counter() - t0
     else:
         graph_seconds = 0.0
+    return Routing(waypoints_n, graph, to_goal, knots, discs, bound, sight, graph_seconds)
+
+
+def run_episodes(
+    envs,
+    reset_kwargs,
+    trained,
+    pm,
+    pc,
+    strides,
+    rng,
+    max_steps,
+    show_progress=True,
+    waypoints=None,
+    step_pairs=None,
+    jumps=None,
+    support=None,
+):
+    """Runs the envs to the end of their episodes; the routing arguments are prepare_routing's."""
+    norm = trained.normalizer
+    obs, goals = [], []
+    for env, kw in zip(envs, reset_kwargs, strict=True):
+        ob, info = env.reset(**kw)
+        obs.append(ob)
+        goals.append(info['goal'])
+    obs, goals = np.asarray(obs, np.float32), np.asarray(goals, np.float32)
+    routing = prepare_routing(trained, pm, pc, goals, waypoints, step_pairs, jumps, support)
+    e = len(envs)
+    active = np.ones(e, bool)
+    success = np.zeros(e, bool)
+    length = np.zeros(e, np.int64)
+    paths = [[o.copy()] for o in obs]
+    goal_n = norm.norm_obs(goals)
+    actions = None
+    warm = None  # per env: the last decision's (coarse eps, dense eps), with planner.warm_start
     first_plan = None
-    calls, plan_seconds = 0, graph_seconds
+    calls, plan_seconds = 0, routing.seconds
     sigma = float(trained.config.model.prior_sigma)
     bar = tqdm(total=max_steps, desc='episodes', unit='step', disable=not show_progress, dynamic_ncols=True)
     for t in range(max_steps):
@@ -159,13 +195,7 @@ def run_episodes(
                 sigma=sigma,
                 strides=tuple(strides),
                 warm=None if warm is None else (warm[0][rows], warm[1][rows]),
-                waypoints=waypoints_n,
-                to_goal=None if to_goal is None else to_goal[rows],
-                graph=graph,
-                knots=knots,
-                discs=discs,
-                bound=bound,
-                sight=sight,
+                **routing.plan_kwargs(rows),
             )
             if pc.warm_start:
                 if warm is None:

@@ -23,18 +23,28 @@ def make_eval_env(dataset):
     return gymnasium.make(spec.env_name)
 
 
-def run_planned_episodes(trained, envs, resets, pc, seed, max_steps, show_progress=True):
-    """The planner `pc` in closed loop on `envs` (reset with `resets`), with the run's waypoints, step pairs and
-    jumps where `pc` uses them; closes the envs and returns the EpisodeLog."""
-    np.random.seed(seed)  # the maze env draws its start/goal noise from numpy's global RNG
+def routing_data(trained, pc):
+    """The run's per-dataset files that the planner `pc` uses (waypoints, step pairs, jumps, occupancy grid),
+    made and saved beside the run on first use; keyword arguments of control/closed_loop.prepare_routing."""
     points = (
         waypoints.ensure(trained.workdir, trained.dataset, pc.waypoints, method=pc.waypoint_draw)
         if pc.waypoints > 0
         else None
     )
-    pairs = step_pairs.ensure(trained.workdir, trained.dataset) if points is not None and pc.calibrate_steps else None
-    gambles = jumps.ensure(trained.workdir, trained.dataset) if pc.avoid_jumps or pc.travel_bound else None
-    grid = support.ensure(trained.workdir, trained.dataset) if points is not None and pc.line_of_sight else None
+    return dict(
+        waypoints=points,
+        step_pairs=step_pairs.ensure(trained.workdir, trained.dataset)
+        if points is not None and pc.calibrate_steps
+        else None,
+        jumps=jumps.ensure(trained.workdir, trained.dataset) if pc.avoid_jumps or pc.travel_bound else None,
+        support=support.ensure(trained.workdir, trained.dataset) if points is not None and pc.line_of_sight else None,
+    )
+
+
+def run_planned_episodes(trained, envs, resets, pc, seed, max_steps, show_progress=True):
+    """The planner `pc` in closed loop on `envs` (reset with `resets`), with the run's routing data
+    (routing_data); closes the envs and returns the EpisodeLog."""
+    np.random.seed(seed)  # the maze env draws its start/goal noise from numpy's global RNG
     log = run_episodes(
         envs,
         resets,
@@ -45,10 +55,7 @@ def run_planned_episodes(trained, envs, resets, pc, seed, max_steps, show_progre
         jax.random.PRNGKey(seed),
         max_steps,
         show_progress,
-        waypoints=points,
-        step_pairs=pairs,
-        jumps=gambles,
-        support=grid,
+        **routing_data(trained, pc),
     )
     for env in envs:
         env.close()
