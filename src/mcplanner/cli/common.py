@@ -5,6 +5,7 @@ import shlex
 import sys
 
 from mcplanner import configs
+from mcplanner.errors import UserError
 
 
 def add_config_args(p, default='cpu'):
@@ -17,6 +18,26 @@ def add_config_args(p, default='cpu'):
         metavar='SECTION.KEY=VALUE',
         help='override a config value, e.g. --set train.steps=2000 (repeatable)',
     )
+
+
+def add_planner_overrides(p):
+    p.add_argument(
+        '--set',
+        dest='overrides',
+        action='append',
+        default=[],
+        metavar='planner.KEY=VALUE',
+        help='override planner settings, e.g. --set planner.waypoints=2048 (the base is the current planner '
+        "of the run's named config, e.g. configs/cpu.json)",
+    )
+
+
+def planner_from_args(args, run_config):
+    """The planner a trained run plans with, plus --set (add_planner_overrides); training keys are refused."""
+    overrides = configs.parse_overrides(args.overrides)
+    if any(not k.startswith('planner.') for k in overrides):
+        raise UserError(f'{args.command} only takes planner.* overrides; training settings are fixed by the checkpoint')
+    return configs.planner_of(run_config, overrides)
 
 
 def config_from_args(args):

@@ -2,8 +2,7 @@
 
 import os
 
-from mcplanner import configs
-from mcplanner.cli.common import command_line, print_eval_summary
+from mcplanner.cli.common import add_planner_overrides, command_line, planner_from_args, print_eval_summary
 from mcplanner.errors import UserError
 from mcplanner.evaluation.report import evaluate_runs
 
@@ -21,15 +20,7 @@ def add_parser(sub):
     p.add_argument('--tasks', type=int, nargs='+', default=None, help='task ids (default: 1 2 3 4 5)')
     p.add_argument('--eval-seed', type=int, default=0)
     p.add_argument('--out', default=None, help='output folder (default: FIRST_CHECKPOINT/eval)')
-    p.add_argument(
-        '--set',
-        dest='overrides',
-        action='append',
-        default=[],
-        metavar='planner.KEY=VALUE',
-        help='override planner settings, e.g. --set planner.num_candidates=32 (the base is the current planner '
-        "of the run's named config, e.g. configs/cpu.json)",
-    )
+    add_planner_overrides(p)
     p.add_argument('--no-progress', action='store_true')
     p.set_defaults(func=run)
 
@@ -43,10 +34,7 @@ def run(args):
     first = load_trained(args.checkpoint[0])
     if first.dataset != args.dataset:
         raise UserError(f'{args.checkpoint[0]} was trained on {first.dataset}, not {args.dataset}')
-    overrides = configs.parse_overrides(args.overrides)
-    if any(not k.startswith('planner.') for k in overrides):
-        raise UserError('eval only takes planner.* overrides; training settings are fixed by the checkpoint')
-    planner = configs.planner_of(first.config, overrides)
+    planner = planner_from_args(args, first.config)
     ec = first.config.eval
     tasks = tuple(args.tasks or ec.tasks)
     bad = [t for t in tasks if not 1 <= t <= 5]

@@ -7,7 +7,7 @@ import time
 import jax
 import numpy as np
 
-from mcplanner import configs
+from mcplanner.cli.common import add_planner_overrides, planner_from_args
 from mcplanner.control.closed_loop import prepare_routing
 from mcplanner.control.hierarchy import hierarchical_plan
 from mcplanner.data.maze_geometry import MazeGeometry
@@ -33,14 +33,7 @@ def add_parser(sub):
     p.add_argument('--task', type=int, default=None, help='use the start and goal of OGBench task K (1-5)')
     p.add_argument('--stride', type=int, default=None, help='force the coarse stride (default: from the critic)')
     p.add_argument('--seed', type=int, default=0)
-    p.add_argument(
-        '--set',
-        dest='overrides',
-        action='append',
-        default=[],
-        metavar='KEY=VALUE',
-        help='override planner settings, e.g. --set planner.waypoints=2048 (as in mcplanner eval)',
-    )
+    add_planner_overrides(p)
     p.add_argument('--out', default=None, help='PNG path (default: DIR/plan.png)')
     p.set_defaults(func=run)
 
@@ -89,10 +82,7 @@ def run(args):
     env.close()
     pm = planner_model(trained)
     norm = trained.normalizer
-    overrides = configs.parse_overrides(args.overrides)
-    if any(not k.startswith('planner.') for k in overrides):
-        raise UserError('plan only takes planner.* overrides; training settings are fixed by the checkpoint')
-    pc = configs.planner_of(trained.config, overrides)
+    pc = planner_from_args(args, trained.config)
     strides = tuple(trained.strides)
     if args.stride is not None and args.stride not in strides:
         raise UserError(f'--stride {args.stride}: this run was trained on strides {list(strides)}')

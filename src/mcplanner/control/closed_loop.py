@@ -93,6 +93,7 @@ def prepare_routing(trained, pm, pc, goals, waypoints=None, step_pairs=None, jum
     step. `support` (occupied, origin, cell) of data/support.py: with planner.line_of_sight, waypoint targets and
     the graph's hops stay in sight through it (control/sight.py)."""
     norm = trained.normalizer
+    goals = np.asarray(goals, np.float32)
     graph = to_goal = None  # the waypoint graph's paths [W, W] and to each goal [E, W], with planner.waypoint_edge
     sight = None
     if pc.line_of_sight and support is not None and waypoints is not None:
@@ -107,7 +108,7 @@ def prepare_routing(trained, pm, pc, goals, waypoints=None, step_pairs=None, jum
         max_step = float(jumps[2])
         bound = (jnp.asarray(norm.obs_std[:2]), max_step)
     waypoints_n = None if waypoints is None else norm.norm_obs(np.asarray(waypoints, np.float32))
-    goal_n = norm.norm_obs(np.asarray(goals, np.float32))
+    goal_n = norm.norm_obs(goals)
     knots = None
     if pc.calibrate_steps and waypoints_n is not None and pm.critic_net is not None:
         if step_pairs is None:
@@ -129,7 +130,7 @@ def prepare_routing(trained, pm, pc, goals, waypoints=None, step_pairs=None, jum
             pc.waypoint_edge,
             knots=knots,
             xy=xy,
-            goal_xy=np.asarray(goals, np.float32),
+            goal_xy=goals,
             max_step=max_step,
             sight=sight,
         )
