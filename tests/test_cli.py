@@ -94,7 +94,7 @@ def test_end_to_end_tiny(tmp_path, data_dir, monkeypatch, capsys):
     assert 'routed through 16 waypoints' in capsys.readouterr().out  # the eval's first decision, graph and sight
     bad = ['--set', 'train.steps=1']  # training settings are fixed by the checkpoint
     assert main(['plan', 'pointmaze-medium-navigate-v0', '--checkpoint', workdir, '--task', '2', *bad]) == 2
-    assert 'only takes planner.* overrides' in capsys.readouterr().err
+    assert 'only planner.* overrides apply to a trained run, not train.steps' in capsys.readouterr().err
     assert (
         main(['plan', 'pointmaze-medium-navigate-v0', '--checkpoint', workdir, '--start', '8,0', '--goal', '0,0']) == 2
     )  # (8, 0) is a wall cell of the medium maze

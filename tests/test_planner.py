@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from mcplanner.control.hierarchy import choose_stride, hierarchical_plan
+from mcplanner.errors import UserError
 from mcplanner.planners.mcplanner import PlannerModel, final_plan, plan, planner_model, synthesize
 from mcplanner.training.components import load_trained
 
@@ -239,3 +240,5 @@ def test_a_run_plans_with_its_named_configs_current_planner():
     custom = dataclasses.replace(old, name='mine')  # not a named config: the run's own planner
     assert configs.planner_of(custom).waypoint_draw == 'random'
     assert configs.planner_of(custom, {'planner.waypoints': 8}).waypoints == 8
+    with pytest.raises(UserError, match='not model.width, train.steps'):  # fixed by the checkpoint
+        configs.planner_of(old, {'train.steps': 1, 'planner.waypoints': 8, 'model.width': 4})

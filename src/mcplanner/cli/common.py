@@ -5,7 +5,6 @@ import shlex
 import sys
 
 from mcplanner import configs
-from mcplanner.errors import UserError
 
 
 def add_config_args(p, default='cpu'):
@@ -34,10 +33,7 @@ def add_planner_overrides(p):
 
 def planner_from_args(args, run_config):
     """The planner a trained run plans with, plus --set (add_planner_overrides); training keys are refused."""
-    overrides = configs.parse_overrides(args.overrides)
-    if any(not k.startswith('planner.') for k in overrides):
-        raise UserError(f'{args.command} only takes planner.* overrides; training settings are fixed by the checkpoint')
-    return configs.planner_of(run_config, overrides)
+    return configs.planner_of(run_config, configs.parse_overrides(args.overrides))
 
 
 def config_from_args(args):

@@ -174,7 +174,14 @@ def load(name, overrides=None):
 def planner_of(run_config, overrides=None):
     """The planner a trained run plans with: the current planner of its named config (the `cpu` planner of
     today, not of the day it trained: planner settings do not change training), else the run's own, with
-    `overrides` ('planner.KEY' -> value) applied."""
+    `overrides` ('planner.KEY' -> value) applied. Other keys are refused: training settings are fixed by
+    the checkpoint."""
+    fixed = sorted(k for k in overrides or {} if not k.startswith('planner.'))
+    if fixed:
+        raise UserError(
+            f'only planner.* overrides apply to a trained run, not {", ".join(fixed)}: training settings are '
+            'fixed by the checkpoint (retrain with `mcplanner train --set ...` to change them)'
+        )
     if run_config.name in NAMED:
         return load(run_config.name, overrides).planner
     return apply_overrides(run_config, overrides or {}).planner
