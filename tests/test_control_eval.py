@@ -6,6 +6,7 @@ import os
 
 import jax
 import numpy as np
+import pytest
 
 from mcplanner.control import closed_loop
 from mcplanner.evaluation.report import evaluate_runs
@@ -143,3 +144,73 @@ def test_action_smooth_is_what_the_env_receives(tiny_run, monkeypatch):
     expected = closed_loop.smooth_actions(raw, 3)[0, :2]
     np.testing.assert_allclose(np.stack(env.actions), expected, rtol=1e-6)
     assert not np.allclose(expected, raw[0, :2])
+
+
+def seed_result(seed, per_task, planner=None, runs=True):
+    """A one-seed results.json as `mcplanner eval` writes it (with its runs) or as docs/results keeps it."""
+    overall = float(np.mean(list(per_task.values())))
+    run = {
+        'per_task_success': per_task,
+        'overall_success': overall,
+        'train_seed': seed,
+        'train_minutes': 50.0,
+        'eval_minutes': 20.0,
+    }
+    result = {
+        'dataset': 'pointmaze-large-navigate-v0',
+        'overall_success_mean': overall,
+        'overall_success_std': 0.0,
+        'per_task_success': per_task,
+        'seeds': [seed],
+        'eval_seed': 0,
+        'episodes_per_task': 50,
+        'config': 'cpu',
+        'planner': planner or {'waypoints': 2048},
+        'command': f'mcplanner eval s{seed}',
+        'train_minutes': [50.0],
+        'eval_minutes': [20.0],
+        'hardware': 'cpu box',
+    }
+    if runs:
+        result['runs'] = [run]
+    return result
+
+
+def test_merge_joins_seeds_as_one_multi_seed_eval(tmp_path):
+    from mcplanner.errors import UserError
+    from mcplanner.evaluation.merge import merge_results
+
+    paths = []
+    for seed, per_task, runs in (
+        (0, {'task1': 100.0, 'task2': 80.0}, False),
+        (1, {'task1': 60.0, 'task2': 40.0}, True),
+    ):
+        paths.append(str(tmp_path / f'seed{seed}.json'))
+        with open(paths[-1], 'w') as f:
+            json.dump(seed_result(seed, per_task, runs=runs), f)
+    s = merge_results(paths, str(tmp_path / 'merged'), 'mcplanner report --merge')
+    with open(tmp_path / 'merged' / 'results.json') as f:
+        r = json.load(f)
+    assert r['seeds'] == [0, 1] and r['overall_success_mean'] == 70.0 and r['overall_success_std'] == 20.0
+    assert r['per_task_success'] == {'task1': 80.0, 'task2': 60.0}
+    assert r['per_task_success_std'] == {'task1': 20.0, 'task2': 20.0}
+    assert r['command'] == 'mcplanner eval s0; mcplanner eval s1; mcplanner report --merge'
+    assert r['hardware'] == 'cpu box' and r['paper_mcplanner'] == 81 and s['eval_minutes'] == [20.0, 20.0]
+    assert os.path.exists(tmp_path / 'merged' / 'plots' / 'success.png')
+    from mcplanner.cli.main import main
+
+    assert main(['report', '--merge', *paths]) == 2  # no --out
+    assert main(['report', '--merge', *paths, '--out', str(tmp_path / 'cli')]) == 0
+    with open(tmp_path / 'cli' / 'results.json') as f:
+        assert json.load(f)['per_task_success'] == r['per_task_success']
+    with pytest.raises(UserError, match='appear twice'):
+        merge_results([paths[1], paths[1]], str(tmp_path / 'twice'), 'c')
+    other = str(tmp_path / 'other_planner.json')
+    with open(other, 'w') as f:
+        json.dump(seed_result(2, {'task1': 0.0, 'task2': 0.0}, planner={'waypoints': 4096}), f)
+    with pytest.raises(UserError, match='differ in planner'):
+        merge_results([paths[0], other], str(tmp_path / 'mixed'), 'c')
+    with open(other, 'w') as f:
+        f.write('{"truncated')
+    with pytest.raises(UserError, match='not valid JSON'):
+        merge_results([paths[0], other], str(tmp_path / 'corrupt'), 'c')

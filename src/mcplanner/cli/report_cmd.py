@@ -4,6 +4,7 @@ import glob
 import json
 import os
 
+from mcplanner.errors import UserError
 from mcplanner.evaluation.tables import results_table
 from mcplanner.storage import write_json, write_text
 
@@ -32,10 +33,14 @@ def add_parser(sub):
         'report',
         help='collect eval results into a table (and docs/results JSON)',
         description='Find results.json files under --runs, print the Table-1-style summary, and with '
-        '--results-dir write eval_<dataset>.json (one per dataset: the newest) plus table.md there.',
+        '--results-dir write eval_<dataset>.json (one per dataset: the newest) plus table.md there. '
+        'With --merge A/results.json B/results.json --out DIR, join evaluations of different training seeds '
+        '(separate `mcplanner eval` calls under the same protocol and planner) into one multi-seed results.json.',
     )
     p.add_argument('--runs', default='runs', help='folder to search for */results.json')
     p.add_argument('--results-dir', default=None, help='e.g. docs/results')
+    p.add_argument('--merge', nargs='+', default=None, metavar='RESULTS_JSON', help='results.json files to merge')
+    p.add_argument('--out', default=None, help='with --merge: folder for the merged results.json, table.md, plots/')
     p.set_defaults(func=run)
 
 
@@ -53,6 +58,8 @@ def collect(runs_dir):
 
 
 def run(args):
+    if args.merge:
+        return merge(args)
     rows = collect(args.runs)
     if not rows:
         print(f'no results.json under {args.runs}; run `mcplanner eval` first')
@@ -61,7 +68,20 @@ def run(args):
     print(table)
     if args.results_dir:
         for r in rows:
-            write_json(os.path.join(args.results_dir, f'eval_{r["dataset"]}.json'), {k: r.get(k) for k in KEYS})
+            kept = {k: r.get(k) for k in KEYS} | ({'merged_from': r['merged_from']} if 'merged_from' in r else {})
+            write_json(os.path.join(args.results_dir, f'eval_{r["dataset"]}.json'), kept)
         write_text(os.path.join(args.results_dir, 'table.md'), table)
         print(f'wrote {len(rows)} eval_<dataset>.json and table.md to {args.results_dir}')
+    return 0
+
+
+def merge(args):
+    from mcplanner.cli.common import command_line
+    from mcplanner.evaluation.merge import merge_results
+
+    if not args.out:
+        raise UserError('--merge needs --out DIR, the folder for the merged results.json')
+    s = merge_results(args.merge, args.out, command_line())
+    print(results_table([s]))
+    print(f'merged seeds {s["seeds"]} -> {args.out}/results.json')
     return 0

@@ -75,10 +75,17 @@ def evaluate_runs(
                     title=f'{trained.dataset} task {task}',
                 )
                 plots_made.append(path)
+    summary = summarize(runs, trained.dataset, trained.config.name, pc.__dict__, eval_seed, episodes_per_task, command)
+    write_summary(out_dir, summary)
+    summary['plots'] = plots_made
+    return summary
+
+
+def summarize(runs, dataset, config_name, planner, eval_seed, episodes_per_task, command):
+    """results.json's content: mean +- std over the training seeds' runs (one entry of `evaluate` each)."""
     per_task = {k: [r['per_task_success'][k] for r in runs] for k in runs[0]['per_task_success']}
     overall = [r['overall_success'] for r in runs]
-    dataset = trained.dataset
-    summary = {
+    return {
         'dataset': dataset,
         'overall_success_mean': float(np.mean(overall)),
         'overall_success_std': float(np.std(overall)),
@@ -87,8 +94,8 @@ def evaluate_runs(
         'seeds': [r['train_seed'] for r in runs],
         'eval_seed': eval_seed,
         'episodes_per_task': episodes_per_task,
-        'config': trained.config.name,
-        'planner': pc.__dict__,
+        'config': config_name,
+        'planner': planner,
         'command': command,
         'train_minutes': [r['train_minutes'] for r in runs],
         'eval_minutes': [round(r['eval_minutes'], 2) for r in runs],
@@ -97,13 +104,16 @@ def evaluate_runs(
         'best_published': PUBLISHED.get(dataset, (None, None))[1],
         'hardware': hardware.describe(),
     }
+
+
+def write_summary(out_dir, summary):
+    """results.json, table.md and plots/success.png of one summary."""
     os.makedirs(out_dir, exist_ok=True)
     write_json(os.path.join(out_dir, 'results.json'), summary)
     write_text(os.path.join(out_dir, 'table.md'), results_table([summary]))
+    per_task = {k: [r['per_task_success'][k] for r in summary['runs']] for k in summary['per_task_success']}
     plot_success_bars(
         os.path.join(out_dir, 'plots', 'success.png'),
         per_task,
-        f'{dataset}: {summary["overall_success_mean"]:.0f}% over {len(runs)} seed(s)',
+        f'{summary["dataset"]}: {summary["overall_success_mean"]:.0f}% over {len(summary["runs"])} seed(s)',
     )
-    summary['plots'] = plots_made
-    return summary
