@@ -74,7 +74,7 @@ def main():
     pm = planner_model(tm)
     env = make_eval_env(tm.dataset)
     geo = MazeGeometry.from_env(env)
-    pts = waypoints.ensure(args.checkpoint, tm.dataset, args.waypoints, method=args.draw)
+    pts = waypoints.ensure(args.checkpoint, tm.dataset, args.waypoints, tm.dataset_dir, method=args.draw)
     pts_n = tm.normalizer.norm_obs(pts)
     cells = np.array([geo.cell_index(geo.xy_to_ij(x)) for x in pts])
     bfs = geo.dist[cells][:, cells]
@@ -114,7 +114,9 @@ def main():
     env.close()
     connectivity = []
     for count in args.counts:
-        sub = tm.normalizer.norm_obs(waypoints.ensure(args.checkpoint, tm.dataset, count, method=args.draw))
+        sub = tm.normalizer.norm_obs(
+            waypoints.ensure(args.checkpoint, tm.dataset, count, tm.dataset_dir, method=args.draw)
+        )
         reach = np.isfinite(waypoint_graph.graph_distances(pm, tm.critic_params, sub, edge))
         n_comp, labels = connected_components(reach, directed=True, connection='strong')
         connectivity.append(

@@ -95,9 +95,10 @@ def test_eval_smoke_writes_results_and_plots(tiny_run, tmp_path):
     assert row == f'| pointmaze | medium-navigate-v0 | {ours} | 1 x 2 x 1 | 86 | 91 (GCIQL+TTGS) |'
 
 
-def test_eval_smoke_with_the_waypoint_graph(tiny_run, tmp_path):
+def test_eval_smoke_with_the_waypoint_graph(tiny_run, tmp_path, data_dir):
     trained = load_trained(tiny_run)
     assert trained.critic_net is not None
+    assert trained.dataset_dir == os.path.abspath(data_dir)  # the covering waypoints are drawn from its file
     pc = dataclasses.replace(
         trained.config.planner,
         waypoints=64,

@@ -25,19 +25,23 @@ def make_eval_env(dataset):
 
 def routing_data(trained, pc):
     """The run's per-dataset files that the planner `pc` uses (waypoints, step pairs, jumps, occupancy grid),
-    made and saved beside the run on first use; keyword arguments of control/closed_loop.prepare_routing."""
+    made and saved beside the run on first use (from the training file it was trained on); keyword arguments of
+    control/closed_loop.prepare_routing."""
+    where = trained.dataset_dir
     points = (
-        waypoints.ensure(trained.workdir, trained.dataset, pc.waypoints, method=pc.waypoint_draw)
+        waypoints.ensure(trained.workdir, trained.dataset, pc.waypoints, where, method=pc.waypoint_draw)
         if pc.waypoints > 0
         else None
     )
     return dict(
         waypoints=points,
-        step_pairs=step_pairs.ensure(trained.workdir, trained.dataset)
+        step_pairs=step_pairs.ensure(trained.workdir, trained.dataset, where)
         if points is not None and pc.calibrate_steps
         else None,
-        jumps=jumps.ensure(trained.workdir, trained.dataset) if pc.avoid_jumps or pc.travel_bound else None,
-        support=support.ensure(trained.workdir, trained.dataset) if points is not None and pc.line_of_sight else None,
+        jumps=jumps.ensure(trained.workdir, trained.dataset, where) if pc.avoid_jumps or pc.travel_bound else None,
+        support=support.ensure(trained.workdir, trained.dataset, where)
+        if points is not None and pc.line_of_sight
+        else None,
     )
 
 

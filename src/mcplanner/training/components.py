@@ -61,6 +61,7 @@ class TrainedModel:
     step: int
     strides: tuple = ()  # the strides it was trained on (a stitch dataset's short episodes allow fewer)
     workdir: str = ''
+    dataset_dir: str | None = None  # the --dataset-dir it was trained from (None: the default folder)
 
 
 def load_trained(workdir, step=None):
@@ -98,4 +99,5 @@ def load_trained(workdir, step=None):
         step=int(step),
         strides=tuple(int(k) for k in record.get('strides', config.model.strides)),
         workdir=str(workdir),
+        dataset_dir=record.get('dataset_dir'),
     )

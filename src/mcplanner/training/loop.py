@@ -124,6 +124,8 @@ def train(
         'strides': sampler.strides,
         'normalizer': normalizer.to_dict(),
         'stats': stats,
+        # where the training file lives, so that planning finds it again for the run's routing files
+        'dataset_dir': os.path.abspath(dataset_dir) if dataset_dir else None,
     }
     gctm = make_gctm(config.model, obs_dim, obs_dim + act_dim, stats)
     state, tx = init_state(config, gctm, obs_dim, act_dim)
