@@ -213,5 +213,5 @@ def test_merge_joins_seeds_as_one_multi_seed_eval(tmp_path):
         merge_results([paths[0], other], str(tmp_path / 'mixed'), 'c')
     with open(other, 'w') as f:
         f.write('{"truncated')
-    with pytest.raises(UserError, match='not valid JSON'):
+    with pytest.raises(UserError, match='other_planner.json is unreadable'):
         merge_results([paths[0], other], str(tmp_path / 'corrupt'), 'c')

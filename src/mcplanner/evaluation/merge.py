@@ -8,6 +8,7 @@ import json
 
 from mcplanner.errors import UserError
 from mcplanner.evaluation.report import summarize, write_summary
+from mcplanner.storage import read_json
 
 SAME = ('dataset', 'episodes_per_task', 'eval_seed', 'config', 'planner')
 
@@ -34,13 +35,9 @@ def seed_runs(result, path):
 
 
 def load_result(path):
-    try:
-        with open(path) as f:
-            result = json.load(f)
-    except FileNotFoundError:
-        raise UserError(f'--merge {path}: no such file; pass the results.json that `mcplanner eval` wrote') from None
-    except json.JSONDecodeError as e:
-        raise UserError(f'--merge {path} is not valid JSON ({e}); re-run its `mcplanner eval`') from None
+    result = read_json(path)  # a corrupt file is a UserError naming it
+    if result is None:
+        raise UserError(f'--merge {path}: no such file; pass the results.json that `mcplanner eval` wrote')
     if 'overall_success_mean' not in result or 'seeds' not in result:
         raise UserError(f'--merge {path} is not an evaluation results.json (no overall_success_mean or seeds)')
     return result
@@ -54,10 +51,11 @@ def merge_results(paths, out_dir, command):
     results = [load_result(p) for p in paths]
     for key in SAME:
         values = [json.dumps(r.get(key), sort_keys=True) for r in results]
-        if len(set(values)) > 1:
+        odd = next((i for i, v in enumerate(values) if v != values[0]), None)
+        if odd is not None:
             raise UserError(
-                f'--merge: {paths[0]} and {paths[values.index(next(v for v in values if v != values[0]))]} differ '
-                f'in {key}; only evaluations under the same protocol and planner merge'
+                f'--merge: {paths[0]} and {paths[odd]} differ in {key}; only evaluations under the same protocol '
+                'and planner merge'
             )
     tasks = [sorted(r['per_task_success']) for r in results]
     if any(t != tasks[0] for t in tasks):
