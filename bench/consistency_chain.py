@@ -29,11 +29,11 @@ def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--checkpoint', required=True)
     p.add_argument('--queries', type=int, default=512)
-    p.add_argument('--dataset-dir', default=None)
+    p.add_argument('--dataset-dir', default=None, help='default: the folder the run trained from')
     p.add_argument('--out', default=None)
     args = p.parse_args()
     tm = load_trained(args.checkpoint)
-    _, val = files.load_pair(tm.dataset, args.dataset_dir)
+    _, val = files.load_pair(tm.dataset, args.dataset_dir or tm.dataset_dir)
     cfg = tm.config.model
     sampler = WindowSampler(
         val['observations'], val['actions'], val['terminals'], cfg.horizon, cfg.strides, tm.normalizer

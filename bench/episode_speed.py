@@ -36,8 +36,8 @@ def path_stats(path):
     return float(step.mean()), float((step < SLOW).mean()), float(net / covered) if covered > 0 else 0.0
 
 
-def data_speed(dataset):
-    train, _ = files.load_pair(dataset)
+def data_speed(dataset, dataset_dir=None):
+    train, _ = files.load_pair(dataset, dataset_dir)
     xy, terminals = train['observations'][:, :2], train['terminals']
     step = np.linalg.norm(np.diff(xy, axis=0), axis=1)[terminals[:-1] == 0]
     return float(step.mean())
@@ -89,7 +89,7 @@ def main():
         )
         outcome = 'success' if ok else 'failure'
         print(f'{outcome} in {n} steps: speed {speed:.3f}, slow {slow:.2f}, net/path {straight:.2f}')
-    speed = data_speed(tm.dataset)
+    speed = data_speed(tm.dataset, tm.dataset_dir)  # the folder the run trained from
     print(f'success {100 * log.success.mean():.0f}% of {args.episodes}; the data moves {speed:.3f} per step')
     if args.plot:
         plot(args.plot, tm.dataset, log)

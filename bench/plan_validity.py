@@ -31,7 +31,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--checkpoint', required=True)
     p.add_argument('--queries', type=int, default=128)
-    p.add_argument('--dataset-dir', default=None)
+    p.add_argument('--dataset-dir', default=None, help='default: the folder the run trained from')
     p.add_argument('--out', default=None)
     args = p.parse_args()
     tm = load_trained(args.checkpoint)
@@ -39,7 +39,7 @@ def main():
     geo = MazeGeometry.from_env(env)
     env.close()
     norm = tm.normalizer
-    _, val = files.load_pair(tm.dataset, args.dataset_dir)
+    _, val = files.load_pair(tm.dataset, args.dataset_dir or tm.dataset_dir)
     h, q = tm.config.model.horizon, args.queries
     ws = WindowSampler(val['observations'], val['actions'], val['terminals'], h, tm.config.model.strides, norm)
     one = jnp.ones(q)

@@ -215,3 +215,22 @@ def test_merge_joins_seeds_as_one_multi_seed_eval(tmp_path):
         f.write('{"truncated')
     with pytest.raises(UserError, match='other_planner.json is unreadable'):
         merge_results([paths[0], other], str(tmp_path / 'corrupt'), 'c')
+
+
+def test_report_collects_the_newest_eval_per_dataset_and_names_a_corrupt_file(tmp_path, capsys):
+    from mcplanner.cli.main import main
+
+    for name, seed, per_task in (('old', 0, {'task1': 10.0}), ('new', 1, {'task1': 90.0})):
+        os.makedirs(tmp_path / 'runs' / name)
+        with open(tmp_path / 'runs' / name / 'results.json', 'w') as f:
+            json.dump(seed_result(seed, per_task), f)
+    os.utime(tmp_path / 'runs' / 'old' / 'results.json', (0, 0))  # older than 'new'
+    results = tmp_path / 'results'
+    assert main(['report', '--runs', str(tmp_path / 'runs'), '--results-dir', str(results)]) == 0
+    with open(results / 'eval_pointmaze-large-navigate-v0.json') as f:
+        assert json.load(f)['overall_success_mean'] == 90.0
+    os.makedirs(tmp_path / 'runs' / 'bad')
+    with open(tmp_path / 'runs' / 'bad' / 'results.json', 'w') as f:
+        f.write('{"cut')
+    assert main(['report', '--runs', str(tmp_path / 'runs')]) == 2
+    assert 'bad/results.json is unreadable' in capsys.readouterr().err

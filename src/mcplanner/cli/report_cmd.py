@@ -1,12 +1,11 @@
 """`mcplanner report`: gather eval results into docs/results/eval_<dataset>.json and a Markdown table."""
 
 import glob
-import json
 import os
 
 from mcplanner.errors import UserError
 from mcplanner.evaluation.tables import results_table
-from mcplanner.storage import write_json, write_text
+from mcplanner.storage import read_json, write_json, write_text
 
 KEYS = (
     'dataset',
@@ -47,8 +46,7 @@ def add_parser(sub):
 def collect(runs_dir):
     latest = {}
     for path in glob.glob(os.path.join(runs_dir, '**', 'results.json'), recursive=True):
-        with open(path) as f:
-            r = json.load(f)
+        r = read_json(path)  # a corrupt file is a UserError naming it
         if 'overall_success_mean' not in r:
             continue
         r['_mtime'] = os.path.getmtime(path)

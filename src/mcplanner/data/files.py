@@ -4,7 +4,6 @@ Writes are atomic and ordered (validation file first, train file last), so a kil
 `ogbench.make_env_and_datasets` would load; reads check the file and say how to regenerate a bad one.
 """
 
-import json
 import os
 import zipfile
 
@@ -12,7 +11,7 @@ import numpy as np
 
 from mcplanner.data.registry import dataset_paths
 from mcplanner.errors import UserError
-from mcplanner.storage import atomic_path, write_json
+from mcplanner.storage import atomic_path, read_json, write_json
 
 REQUIRED_KEYS = ('observations', 'actions', 'terminals')
 
@@ -98,8 +97,7 @@ def info(name, directory=None):
             'action_min': act.min(0).round(3).tolist(),
             'action_max': act.max(0).round(3).tolist(),
         }
-    mpath = meta_path(name, directory)
-    if os.path.exists(mpath):
-        with open(mpath) as f:
-            out['meta'] = json.load(f)
+    meta = read_json(meta_path(name, directory))
+    if meta is not None:
+        out['meta'] = meta
     return out
