@@ -206,6 +206,10 @@ def test_merge_joins_seeds_as_one_multi_seed_eval(tmp_path):
         assert json.load(f)['per_task_success'] == r['per_task_success']
     with pytest.raises(UserError, match='appear twice'):
         merge_results([paths[1], paths[1]], str(tmp_path / 'twice'), 'c')
+    elsewhere = str(tmp_path / 'elsewhere.json')
+    with open(elsewhere, 'w') as f:
+        json.dump(seed_result(3, {'task1': 0.0, 'task2': 0.0}) | {'hardware': 'box B'}, f)
+    assert merge_results([elsewhere, paths[0]], str(tmp_path / 'hw'), 'c')['hardware'] == 'box B / cpu box'
     other = str(tmp_path / 'other_planner.json')
     with open(other, 'w') as f:
         json.dump(seed_result(2, {'task1': 0.0, 'task2': 0.0}, planner={'waypoints': 4096}), f)

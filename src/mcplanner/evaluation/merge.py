@@ -74,7 +74,7 @@ def merge_results(paths, out_dir, command):
         first['episodes_per_task'],
         '; '.join([r['command'] for r in results if r.get('command')] + [command]),
     )
-    hardware = sorted({r['hardware'] for r in results if r.get('hardware')})
+    hardware = list(dict.fromkeys(r['hardware'] for r in results if r.get('hardware')))  # in the files' order
     summary['hardware'] = ' / '.join(hardware) or summary['hardware']  # where the evaluations ran, not here
     summary['merged_from'] = list(paths)
     write_summary(out_dir, summary)
