@@ -87,7 +87,7 @@ def main():
     p.add_argument('--pairs', type=int, default=4000)
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--offsets', type=int, nargs='*', default=[2, 4, 8, 16, 31, 62, 124])
-    p.add_argument('--dataset-dir', default=None)
+    p.add_argument('--dataset-dir', default=None, help='default: the folder the run trained from')
     p.add_argument('--out', default=None)
     args = p.parse_args()
     tm = load_trained(args.checkpoint)
@@ -118,7 +118,7 @@ def main():
 
     d = critic_distance(s_xy, g_xy)
     pairs = min(args.pairs, 1000)
-    along, along_moving = scale_along_episodes(tm, args.offsets, args.seed, args.dataset_dir)
+    along, along_moving = scale_along_episodes(tm, args.offsets, args.seed, args.dataset_dir or tm.dataset_dir)
     out = {
         'checkpoint': args.checkpoint,
         'dataset': tm.dataset,
