@@ -37,7 +37,7 @@ def routed_chain(pm, tm, pts_n, graph, start, goal, edge, reach, max_hops=60):
     to_goal = waypoint_graph.distance_to_goals(pm, tm.critic_params, pts_n, graph, g, edge)
     cur, path = start, [start]
     for hop in range(max_hops):
-        t, _ = choice.choose(
+        t, *_ = choice.choose(
             pm,
             tm.critic_params,
             norm.norm_obs(cur[None]),

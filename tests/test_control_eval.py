@@ -8,7 +8,9 @@ import jax
 import numpy as np
 import pytest
 
+from mcplanner.configs import PlannerConfig
 from mcplanner.control import closed_loop
+from mcplanner.control.hierarchy import Decision
 from mcplanner.evaluation.report import evaluate_runs
 from mcplanner.planners.mcplanner import Plan
 from mcplanner.training.components import load_trained
@@ -32,8 +34,9 @@ class ScriptedEnv:
         return np.zeros(2, np.float32), float(success), success, truncated and not success, {'success': float(success)}
 
 
-def _fake_planner(h, actions=None):
-    """A hierarchical_plan stand-in whose dense plan has the given normalized actions [H, 2] (zeros)."""
+def _fake_planner(h, actions=None, route=0.0):
+    """A hierarchical_plan stand-in whose dense plan has the given normalized actions [H, 2] (zeros) and whose
+    route estimate is `route` steps for every env."""
 
     def fake_plan(pm, params, critic_params, obs, goal, rng, **kw):
         b = obs.shape[0]
@@ -48,7 +51,7 @@ def _fake_planner(h, actions=None):
             jax.numpy.zeros((b, 4)),
             jax.numpy.zeros((b, h, 4)),
         )
-        return p, p, jax.numpy.ones(b, jax.numpy.int32), goal
+        return Decision(p, p, jax.numpy.ones(b, jax.numpy.int32), goal, jax.numpy.full(b, route))
 
     return fake_plan
 
@@ -132,6 +135,28 @@ def test_smooth_actions_is_a_centred_mean_that_shrinks_at_the_ends():
     np.testing.assert_allclose(got4, [3.0, 2.25, 2.4, 3.0, 3.0], rtol=1e-6)
 
 
+def test_executed_gain_applies_only_while_the_route_outruns_the_steps_left():
+    pc = PlannerConfig(action_gain=1.5)
+    np.testing.assert_array_equal(closed_loop.executed_gain(pc, [0.0, 900.0], 100), [1.5, 1.5])  # fraction 0: always
+    pc = PlannerConfig(action_gain=1.5, gain_route_fraction=0.8)
+    np.testing.assert_array_equal(closed_loop.executed_gain(pc, [79.0, 80.0, 81.0, 500.0], 100), [1, 1, 1.5, 1.5])
+
+
+def test_route_gain_is_what_the_env_receives(tiny_run, monkeypatch):
+    trained = load_trained(tiny_run)
+    h = trained.config.model.horizon
+    planned = np.full((h, 2), 0.1, np.float32)
+    monkeypatch.setattr(closed_loop, 'hierarchical_plan', _fake_planner(h, planned, route=3.0))
+    pc = dataclasses.replace(trained.config.planner, action_gain=2.0, gain_route_fraction=0.5, replan_every=1)
+    env = ScriptedEnv(None, 8)
+    closed_loop.run_episodes([env], [{}], trained, None, pc, (1,), jax.random.PRNGKey(0), 8, show_progress=False)
+    raw = np.asarray(trained.normalizer.denorm_act(planned[None]))[0, 0]
+    assert 0.05 < np.abs(raw).max() < 0.5  # neither zero nor clipped at gain 2
+    # Step t has 8 - t steps left: the route (3) outruns half of them from t = 3 on.
+    gains = np.array([1, 1, 1, 2, 2, 2, 2, 2], np.float32)
+    np.testing.assert_allclose(np.stack(env.actions), np.clip(gains[:, None] * raw, -1, 1), rtol=1e-6)
+
+
 def test_action_smooth_is_what_the_env_receives(tiny_run, monkeypatch):
     trained = load_trained(tiny_run)
     h = trained.config.model.horizon
@@ -175,6 +200,18 @@ def seed_result(seed, per_task, planner=None, runs=True):
     if runs:
         result['runs'] = [run]
     return result
+
+
+def test_summary_percentages_carry_no_float_noise():
+    from mcplanner.evaluation.report import summarize
+
+    runs = [
+        {'per_task_success': {'task1': p}, 'overall_success': p, 'train_seed': s, 'train_minutes': 1, 'eval_minutes': 1}
+        for s, p in ((0, 90.8), (1, 65.6))
+    ]
+    s = summarize(runs, 'pointmaze-giant-stitch-v0', 'cpu', {}, 0, 50, 'c')
+    assert s['overall_success_mean'] == 78.2 and s['overall_success_std'] == 12.6
+    assert s['per_task_success'] == {'task1': 78.2} and s['per_task_success_std'] == {'task1': 12.6}
 
 
 def test_merge_joins_seeds_as_one_multi_seed_eval(tmp_path):

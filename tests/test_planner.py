@@ -41,7 +41,7 @@ def test_plan_shapes_and_finite(trained):
     for leaf in jax.tree.leaves(p):
         assert np.isfinite(np.asarray(leaf)).all()
     np.testing.assert_allclose(p.score, p.candidate_scores.min(1), rtol=1e-6)
-    dense, coarse, stride, subgoal = hierarchical_plan(
+    dense, coarse, stride, subgoal, _ = hierarchical_plan(
         pm, trained.params, trained.critic_params, start, goal, jax.random.PRNGKey(1), pc=pc, sigma=0.05, strides=(1, 4)
     )
     assert dense.states.shape == (b, h, 2) and subgoal.shape == (b, 2) and stride.shape == (b,)

@@ -55,15 +55,15 @@ def test_choose_with_sight_routes_round_the_corner():
     s = sight_lib.make(occupied, origin, 0.5, IDENTITY)
     points = jnp.array([[3.5, 0.5], [2.0, 0.5], [3.5, 2.0]])
     obs, goal = jnp.array([[0.5, 0.5]]), jnp.array([[3.5, 3.5]])  # 42 steps by the line, 60 round the corner
-    blind, _ = choice.choose(PM, None, obs, goal, points, reach=45.0)
+    blind, *_ = choice.choose(PM, None, obs, goal, points, reach=45.0)
     np.testing.assert_allclose(blind[0], goal[0])  # the critic's straight line says the goal is within reach
-    target, dist = choice.choose(PM, None, obs, goal, points, reach=45.0, sight=s)
+    target, dist, _ = choice.choose(PM, None, obs, goal, points, reach=45.0, sight=s)
     # Out of sight: the goal goes through a waypoint; [3.5, 2.0] is nearest the goal but behind the corner,
     # so the corner [3.5, 0.5] (30 steps away) is the target.
     np.testing.assert_allclose(target[0], [3.5, 0.5])
     np.testing.assert_allclose(dist[0], 30.0, rtol=1e-3)
     # From the corner the goal is in sight and within reach: the goal itself.
-    target, _ = choice.choose(PM, None, jnp.array([[3.5, 0.5]]), goal, points, reach=45.0, sight=s)
+    target, *_ = choice.choose(PM, None, jnp.array([[3.5, 0.5]]), goal, points, reach=45.0, sight=s)
     np.testing.assert_allclose(target[0], goal[0])
 
 

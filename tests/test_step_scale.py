@@ -82,10 +82,10 @@ def test_fit_puts_each_offsets_median_on_its_offset_and_apply_interpolates():
 def test_reach_is_in_real_steps_once_calibrated():
     points = jnp.array([[1.0, 0.0], [2.0, 0.0]])  # the critic: 10 and 20 steps from the origin
     goal, obs = jnp.array([[6.0, 0.0]]), jnp.zeros((1, 2))
-    target, dist = choice.choose(PM, None, obs, goal, points, reach=30.0)
+    target, dist, _ = choice.choose(PM, None, obs, goal, points, reach=30.0)
     np.testing.assert_allclose(target[0], [2.0, 0.0], atol=1e-6)
     double = (jnp.array([0.0, 100.0]), jnp.array([0.0, 200.0]))  # real steps = twice the critic's
-    target, dist = choice.choose(PM, None, obs, goal, points, reach=30.0, knots=double)
+    target, dist, _ = choice.choose(PM, None, obs, goal, points, reach=30.0, knots=double)
     np.testing.assert_allclose(target[0], [1.0, 0.0], atol=1e-6)  # [2, 0] is now 40 real steps away
     np.testing.assert_allclose(dist[0], 20.0, rtol=1e-3)
 

@@ -42,7 +42,7 @@ def test_near_goal_is_kept_far_goal_goes_to_the_reachable_waypoint_nearest_it():
     points = jnp.array([[1.0, 0.0], [2.0, 0.0], [3.5, 0.0], [2.0, 2.0]])  # 10, 20, 35, 28 steps from the origin
     obs = jnp.zeros((3, 2))
     goal = jnp.array([[1.5, 0.0], [6.0, 0.0], [0.0, 6.0]])
-    target, dist = choice.choose(PM, None, obs, goal, points, reach=30.0)
+    target, dist, _ = choice.choose(PM, None, obs, goal, points, reach=30.0)
     # 15 steps: within reach, the goal itself.
     np.testing.assert_allclose(target[0], goal[0], atol=1e-6)
     np.testing.assert_allclose(dist[0], 15.0, rtol=1e-3)
@@ -56,7 +56,7 @@ def test_near_goal_is_kept_far_goal_goes_to_the_reachable_waypoint_nearest_it():
 
 def test_without_a_reachable_waypoint_the_shortest_route_through_one_wins():
     points = jnp.array([[5.0, 0.0], [5.0, 5.0]])
-    target, dist = choice.choose(PM, None, jnp.zeros((1, 2)), jnp.array([[10.0, 0.0]]), points, reach=20.0)
+    target, dist, _ = choice.choose(PM, None, jnp.zeros((1, 2)), jnp.array([[10.0, 0.0]]), points, reach=20.0)
     np.testing.assert_allclose(target[0], [5.0, 0.0], atol=1e-6)
     np.testing.assert_allclose(dist[0], 50.0, rtol=1e-3)
 
@@ -68,11 +68,11 @@ def test_travel_bound_lifts_the_critics_short_estimates():
     short = PM
     points = jnp.array([[2.0, 0.0]])
     obs, goal = jnp.zeros((1, 2)), jnp.array([[0.6, 0.0]])  # 6 steps by StepsCritic (10 per unit)
-    target, dist = choice.choose(short, None, obs, goal, points, reach=30.0)
+    target, dist, _ = choice.choose(short, None, obs, goal, points, reach=30.0)
     np.testing.assert_allclose(target, goal, atol=1e-6)
     np.testing.assert_allclose(dist, [6.0], rtol=1e-3)
     bound = (jnp.array([10.0, 10.0]), 0.1)  # xy std 10: normalized 0.6 is 6 units, 60 steps at 0.1 a step
-    target, dist = choice.choose(short, None, obs, goal, points, reach=30.0, bound=bound)
+    target, dist, _ = choice.choose(short, None, obs, goal, points, reach=30.0, bound=bound)
     np.testing.assert_allclose(target, points, atol=1e-6)  # 20 units to the waypoint: 200 steps, none reachable
     np.testing.assert_allclose(dist, [200.0], rtol=1e-3)
 
@@ -82,7 +82,7 @@ def test_hierarchy_plans_to_the_waypoint():
     obs = jnp.zeros((2, 2))
     goal = jnp.array([[6.0, 0.0], [0.5, 0.0]])  # 60 steps (beyond reach) and 5 steps
     points = jnp.array([[0.2, 0.0], [9.0, 9.0]])  # 2 steps away: within one dense window of H - 1 = 7
-    dense, coarse, stride, subgoal = hierarchical_plan(
+    dense, coarse, stride, subgoal, _ = hierarchical_plan(
         PM, {}, None, obs, goal, jax.random.PRNGKey(0), pc=pc, sigma=0.0, strides=(1, 4), waypoints=points
     )
     np.testing.assert_allclose(subgoal, [[0.2, 0.0], [0.5, 0.0]], atol=1e-6)
@@ -186,24 +186,28 @@ def test_graph_routing_picks_the_waypoint_on_the_way_round():
     goal = jnp.asarray([[2.0, 2.0]])
     obs = jnp.asarray([[0.0, 2.0]])  # the left top; the straight line to the goal is 20 steps, the way round 60
     to_goal = waypoint_graph.distance_to_goals(PM, None, points, paths, goal, edge=10.5)
-    target, dist = choice.choose(PM, None, obs, goal, points, reach=12.0, to_goal=to_goal, graph=paths, edge=10.5)
+    target, dist, route = choice.choose(
+        PM, None, obs, goal, points, reach=12.0, to_goal=to_goal, graph=paths, edge=10.5
+    )
+    np.testing.assert_allclose(route[0], 60.0, rtol=1e-3)  # the goal's own distance: the way round
     # Beyond one hop, the graph's 60 steps (not the critic's 20) decide that the goal is far; the reachable
     # waypoints are the left top itself (0 steps, 60 to go) and [0, 1] (10 steps, 50 to go): [0, 1] wins.
     np.testing.assert_allclose(target[0], [0.0, 1.0], atol=1e-6)
     np.testing.assert_allclose(dist[0], 10.0, rtol=1e-3)
-    direct_target, _ = choice.choose(PM, None, obs, goal, points, reach=12.0)
+    direct_target, _, direct_route = choice.choose(PM, None, obs, goal, points, reach=12.0)
+    np.testing.assert_allclose(direct_route[0], 20.0, rtol=1e-3)
     # Without the graph the critic's straight line ranks the left top itself nearest the goal: no progress.
     np.testing.assert_allclose(direct_target[0], [0.0, 2.0], atol=1e-6)
     # With a longer reach the critic alone would head straight for the goal (20 steps by the line); along the
     # graph only the left side is within 25 steps, and its bottom [0, 0] (40 to go) is the best of it.
-    target, dist = choice.choose(PM, None, obs, goal, points, reach=25.0, to_goal=to_goal, graph=paths, edge=10.5)
+    target, dist, _ = choice.choose(PM, None, obs, goal, points, reach=25.0, to_goal=to_goal, graph=paths, edge=10.5)
     np.testing.assert_allclose(target[0], [0.0, 0.0], atol=1e-6)
     np.testing.assert_allclose(dist[0], 20.0, rtol=1e-3)
-    straight, _ = choice.choose(PM, None, obs, goal, points, reach=25.0)
+    straight, *_ = choice.choose(PM, None, obs, goal, points, reach=25.0)
     np.testing.assert_allclose(straight[0], goal[0], atol=1e-6)
     # The hierarchy passes the graph through: its coarse plan (10 steps: stride 4 of (1, 4)) ends at that waypoint.
     pc = PlannerConfig(num_candidates=2, top_m=1, refine_steps=0, beta=0.0, waypoint_reach=12, waypoint_edge=10)
-    _, coarse, stride, _ = hierarchical_plan(
+    _, coarse, stride, *_ = hierarchical_plan(
         PM,
         {},
         None,

@@ -111,7 +111,7 @@ def run(args):
         t = time.perf_counter()
         out = jax.block_until_ready(call(jax.random.fold_in(key, i)))
         times.append(time.perf_counter() - t)
-    dense, coarse, stride, subgoal = call(key)
+    dense, coarse, stride, subgoal, route = call(key)
     latency = 1000 * float(np.median(times))
     path = args.out or os.path.join(args.checkpoint, 'plan.png')
     plot_plan(
@@ -128,7 +128,10 @@ def run(args):
         f'decision latency: {latency:.2f} ms (median of 10, N={pc.num_candidates}, K={len(pc.coarse_times)}, '
         f'r={pc.refine_steps}; coarse + dense level)'
     )
-    print(f'coarse stride {int(stride[0])}; coarse keyframes in walls: {walls}/{coarse.states.shape[1]}')
+    print(
+        f'coarse stride {int(stride[0])}; coarse keyframes in walls: {walls}/{coarse.states.shape[1]}; '
+        f'estimated route to the goal: {float(route[0]):.0f} steps'
+    )
     if routing.waypoints is not None:
         target = norm.denorm_obs(np.asarray(coarse.states[0, -1]))
         print(

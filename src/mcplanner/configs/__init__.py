@@ -92,6 +92,7 @@ class PlannerConfig:
     line_of_sight: bool = False  # the coarse level's target in sight through the data's support (control/sight)
     jump_margin: float = 0.5  # position units kept clear around such a teleporter's disc (maze cells are 4 wide)
     action_gain: float = 1.0  # executed action = clip(gain * planned action) (control/closed_loop.py says why)
+    gain_route_fraction: float = 0.0  # > 0: the gain only while the route to the goal > this fraction of steps left
     action_smooth: int = 1  # executed action k = mean of the planned actions k - w//2 .. k + w//2 (1: as planned)
 
 

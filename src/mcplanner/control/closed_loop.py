@@ -6,8 +6,10 @@ dense plans, whose actions are executed in order until the next call. Finished e
 planner.action_gain scales the planned actions before the env's clip to its action box. A generative model
 conditioned only on (start, goal) averages the data's actions over the paths it cannot tell apart, so its
 actions come out shorter than the data's (|a| 0.79 against 0.96 on PointMaze windows, docs/RESULTS.md) and the
-agent moves slower than the expert it learned from. A gain > 1 restores the data's speed but did not raise
-success (docs/RESULTS.md): default 1, off.
+agent moves slower than the expert it learned from. A gain > 1 restores the data's speed; it raised success on
+long routes (teleport, giant-stitch) but not on large-navigate's shorter ones (docs/RESULTS.md): default 1, off.
+planner.gain_route_fraction > 0 applies it only while it is needed: while the planner's estimate of the route to
+the goal is longer than that fraction of the steps left (executed_gain).
 """
 
 import dataclasses
@@ -46,6 +48,15 @@ def smooth_actions(actions, width):
     lo = np.maximum(np.arange(h) - half, 0)
     hi = np.minimum(np.arange(h) + half + 1, h)
     return (csum[:, hi] - csum[:, lo]) / (hi - lo)[None, :, None]
+
+
+def executed_gain(pc, route, steps_left):
+    """[E] the gain each env's actions get until the next decision: planner.action_gain, or 1 where
+    planner.gain_route_fraction > 0 and the estimated route [E] (steps) fits in that fraction of the steps left."""
+    route = np.asarray(route, np.float32)
+    if pc.gain_route_fraction <= 0:
+        return np.full(route.shape, pc.action_gain, np.float32)
+    return np.where(route > pc.gain_route_fraction * steps_left, pc.action_gain, 1.0).astype(np.float32)
 
 
 def _padded_rows(active_rows, total):
@@ -171,6 +182,7 @@ def run_episodes(
     paths = [[o.copy()] for o in obs]
     goal_n = norm.norm_obs(goals)
     actions = None
+    gain = np.full(e, pc.action_gain, np.float32)  # per env, set at each decision (executed_gain)
     warm = None  # per env: the last decision's (coarse eps, dense eps), with planner.warm_start
     first_plan = None
     calls, plan_seconds = 0, routing.seconds
@@ -185,7 +197,7 @@ def run_episodes(
             t0 = time.perf_counter()
             live = np.flatnonzero(active)
             rows = _padded_rows(live, e)
-            dense, coarse, stride, subgoal = hierarchical_plan(
+            dense, coarse, stride, subgoal, route = hierarchical_plan(
                 pm,
                 trained.params,
                 trained.critic_params,
@@ -207,6 +219,7 @@ def run_episodes(
             actions = np.zeros((e,) + dense.actions.shape[1:], np.float32)
             planned = np.asarray(norm.denorm_act(np.asarray(dense.actions)))[: len(live)]
             actions[live] = smooth_actions(planned, pc.action_smooth)
+            gain[live] = executed_gain(pc, np.asarray(route)[: len(live)], max_steps - t)
             plan_seconds += time.perf_counter() - t0
             calls += 1
             if first_plan is None:
@@ -218,7 +231,7 @@ def run_episodes(
                     'stride': np.asarray(stride),
                 }
         for i in np.flatnonzero(active):
-            a = np.clip(pc.action_gain * actions[i, k], -1.0, 1.0)
+            a = np.clip(gain[i] * actions[i, k], -1.0, 1.0)
             ob, _, terminated, truncated, info = envs[i].step(a)
             obs[i] = ob
             paths[i].append(ob.copy())

@@ -8,6 +8,7 @@ Goals beyond one coarse window go through a waypoint first (control/waypoints.py
 """
 
 import functools
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -15,6 +16,14 @@ import jax.numpy as jnp
 from mcplanner.control import waypoints as waypoint_lib
 from mcplanner.planners.mcplanner import plan
 from mcplanner.training.critic_update import steps_to_goal
+
+
+class Decision(NamedTuple):
+    dense: object  # Plan at stride 1, from the state to the subgoal: its actions are executed
+    coarse: object  # Plan at `stride`, from the state to the goal or its waypoint
+    stride: jax.Array  # [B] int32
+    subgoal: jax.Array  # [B, obs]
+    route: jax.Array  # [B] estimated steps from the state to the goal (through the waypoint graph, with one)
 
 
 def choose_stride(distance, strides, horizon):
@@ -58,7 +67,7 @@ def hierarchical_plan(
     bound=None,
     sight=None,
 ):
-    """obs, goal [B, obs] normalized -> (dense Plan at stride 1, coarse Plan, coarse stride [B], subgoal [B, obs]).
+    """obs, goal [B, obs] normalized -> Decision (dense Plan, coarse Plan, coarse stride, subgoal, route).
     `force_stride` fixes the coarse stride instead of choosing it from the critic's distance. `warm`: the
     previous decision's (coarse eps, dense eps), each [B, H, D], as candidate 0 of each level. `waypoints`
     [W, obs] (normalized): a goal beyond reach_of(...) steps is replaced, for the coarse level, by the waypoint
@@ -71,7 +80,7 @@ def hierarchical_plan(
     k_coarse, k_dense = jax.random.split(rng)
     dense_span = pm.horizon - 1
     if waypoints is not None and pm.critic_net is not None:
-        goal, distance = waypoint_lib.choose(
+        goal, distance, route = waypoint_lib.choose(
             pm,
             critic_params,
             obs,
@@ -87,6 +96,7 @@ def hierarchical_plan(
         )
     else:
         distance = estimated_distance(pm, critic_params, obs, goal, max(strides))
+        route = distance
     stride = choose_stride(distance, strides, pm.horizon)
     if force_stride is not None:
         stride = jnp.full_like(stride, force_stride)
@@ -127,4 +137,4 @@ def hierarchical_plan(
         progress_at=min(pc.replan_every, pm.horizon - 1) if pc.dense_value == 'progress' else 0,
         discs=discs,
     )
-    return dense, coarse, stride, subgoal
+    return Decision(dense, coarse, stride, subgoal, route)

@@ -10,6 +10,8 @@ of waypoints, one per decision, stitches episodes. With planner.waypoint_edge > 
 along a graph of the waypoints instead of by the critic's direct estimate (control/waypoint_graph.py).
 """
 
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
 
@@ -17,6 +19,12 @@ from mcplanner.control import sight as sight_lib
 from mcplanner.control import step_scale
 
 FIRST_HOPS = 16  # with a graph: the nearest waypoints (within `edge`) through which a path may leave the state
+
+
+class Choice(NamedTuple):
+    target: jax.Array  # [B, obs] the goal, or the waypoint the coarse level plans to
+    distance: jax.Array  # [B] estimated steps to the target
+    route: jax.Array  # [B] estimated steps to the goal itself (along the graph, with one)
 
 
 def pair_steps(pm, critic_params, a, b, knots=None):
@@ -41,7 +49,7 @@ def choose(
     bound=None,
     sight=None,
 ):
-    """obs, goal [B, obs], waypoints [W, obs] (normalized) -> (target [B, obs], its estimated steps [B]).
+    """obs, goal [B, obs], waypoints [W, obs] (normalized) -> Choice (target, its steps, the goal's steps).
     The goal itself where it is within `reach` steps, else the reachable waypoint nearest the goal. With the
     waypoint graph (control/waypoint_graph.py: `to_goal` [B, W] each waypoint's path length to the goal,
     `graph` [W, W] all paths), both distances are the graph's: from the state, a first hop of at most `edge`
@@ -88,4 +96,4 @@ def choose(
         far = far | (has & ~sight_lib.in_sight(sight, obs, goal))
     target = jnp.where(far[:, None], waypoints[pick], goal)
     distance = jnp.where(far, d_sw[jnp.arange(b), pick], d_goal)
-    return target, distance
+    return Choice(target, distance, d_goal)
