@@ -258,7 +258,7 @@ def test_merge_joins_seeds_as_one_multi_seed_eval(tmp_path):
         merge_results([paths[0], other], str(tmp_path / 'corrupt'), 'c')
 
 
-def test_report_collects_the_newest_eval_per_dataset_and_names_a_corrupt_file(tmp_path, capsys):
+def test_report_collects_the_newest_eval_per_dataset_and_names_a_corrupt_file(tmp_path, capsys, monkeypatch):
     from mcplanner.cli.main import main
 
     for name, seed, per_task in (('old', 0, {'task1': 10.0}), ('new', 1, {'task1': 90.0})):
@@ -275,3 +275,10 @@ def test_report_collects_the_newest_eval_per_dataset_and_names_a_corrupt_file(tm
         f.write('{"cut')
     assert main(['report', '--runs', str(tmp_path / 'runs')]) == 2
     assert 'bad/results.json is unreadable' in capsys.readouterr().err
+    # A file that goes between the search and the read (a run folder being cleaned up) is skipped, not an error.
+    from mcplanner.cli import report_cmd
+
+    os.remove(tmp_path / 'runs' / 'bad' / 'results.json')
+    vanished = [str(tmp_path / 'runs' / 'gone' / 'results.json'), str(tmp_path / 'runs' / 'new' / 'results.json')]
+    monkeypatch.setattr(report_cmd.glob, 'glob', lambda *a, **k: vanished)
+    assert [r['overall_success_mean'] for r in report_cmd.collect(str(tmp_path / 'runs'))] == [90.0]

@@ -36,11 +36,11 @@ def write_json(path, obj):
 
 def read_json(path):
     """The JSON object in `path`, or None when it does not exist; an unreadable file is a UserError."""
-    if not os.path.exists(path):
-        return None
     try:
         with open(path) as f:
             return json.load(f)
+    except FileNotFoundError:
+        return None
     except (OSError, ValueError) as e:
         raise UserError(f'{path} is unreadable ({e}); delete it and rerun the command') from e
 

@@ -46,10 +46,14 @@ def add_parser(sub):
 def collect(runs_dir):
     latest = {}
     for path in glob.glob(os.path.join(runs_dir, '**', 'results.json'), recursive=True):
-        r = read_json(path)  # a corrupt file is a UserError naming it
-        if 'overall_success_mean' not in r:
+        try:
+            mtime = os.path.getmtime(path)
+        except FileNotFoundError:  # removed since the glob (a run folder being cleaned up)
             continue
-        r['_mtime'] = os.path.getmtime(path)
+        r = read_json(path)  # a corrupt file is a UserError naming it; None if it went since
+        if not isinstance(r, dict) or 'overall_success_mean' not in r:
+            continue
+        r['_mtime'] = mtime
         if r['dataset'] not in latest or r['_mtime'] > latest[r['dataset']]['_mtime']:
             latest[r['dataset']] = r
     return [latest[k] for k in sorted(latest)]
