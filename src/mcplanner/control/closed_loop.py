@@ -6,10 +6,10 @@ dense plans, whose actions are executed in order until the next call. Finished e
 planner.action_gain scales the planned actions before the env's clip to its action box. A generative model
 conditioned only on (start, goal) averages the data's actions over the paths it cannot tell apart, so its
 actions come out shorter than the data's (|a| 0.79 against 0.96 on PointMaze windows, docs/RESULTS.md) and the
-agent moves slower than the expert it learned from. A gain > 1 restores the data's speed; it raised success on
-long routes (teleport, giant-stitch) but not on large-navigate's shorter ones (docs/RESULTS.md): default 1, off.
-planner.gain_route_fraction > 0 applies it only while it is needed: while the planner's estimate of the route to
-the goal is longer than that fraction of the steps left (executed_gain).
+agent moves slower than the expert it learned from. A gain > 1 restores the data's speed; 1.3 raised success on
+long routes (teleport, giant) and left large-navigate level (docs/RESULTS.md); default 1 until the other mazes
+are measured. planner.gain_route_fraction > 0 applies it only while the planner's estimate of the route to the
+goal is longer than that fraction of the steps left (executed_gain); measured no better than the gain always on.
 """
 
 import dataclasses
