@@ -203,8 +203,10 @@ def seed_result(seed, per_task, planner=None, runs=True):
 
 
 def test_summary_percentages_carry_no_float_noise():
+    from mcplanner.evaluation.protocol import percent
     from mcplanner.evaluation.report import summarize
 
+    assert percent(100.0 * np.mean([True] * 28 + [False] * 22)) == 56.0  # a task's success, as evaluate stores it
     runs = [
         {'per_task_success': {'task1': p}, 'overall_success': p, 'train_seed': s, 'train_minutes': 1, 'eval_minutes': 1}
         for s, p in ((0, 90.8), (1, 65.6))

@@ -14,6 +14,12 @@ from mcplanner.data.registry import get_spec
 from mcplanner.planners.mcplanner import planner_model
 
 
+def percent(x):
+    """A success percentage as stored: 6 decimals, so that 28 of 50 is 56.0 and the mean of 90.8 and 65.6 is
+    78.2, not 56.00000000000001 and 78.19999999999999."""
+    return round(float(x), 6)
+
+
 def make_eval_env(dataset):
     spec = get_spec(dataset)
     if spec.family in ('pointmaze', 'antmaze'):
@@ -79,11 +85,11 @@ def evaluate(trained, tasks, episodes_per_task, seed, planner_config=None, show_
     t0 = time.time()
     log = run_planned_episodes(trained, envs, resets, pc, seed, spec.eval_max_steps, show_progress)
     task_of = np.asarray(task_of)
-    per_task = {f'task{t}': 100.0 * float(log.success[task_of == t].mean()) for t in tasks}
+    per_task = {f'task{t}': percent(100.0 * log.success[task_of == t].mean()) for t in tasks}
     return (
         {
             'per_task_success': per_task,
-            'overall_success': float(np.mean(list(per_task.values()))),
+            'overall_success': percent(np.mean(list(per_task.values()))),
             'episodes': len(envs),
             'eval_minutes': (time.time() - t0) / 60,
             'planner_calls': log.planner_calls,

@@ -8,7 +8,7 @@ import numpy as np
 from mcplanner import configs, hardware
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.evaluation.plots import plot_episodes, plot_plan, plot_success_bars
-from mcplanner.evaluation.protocol import evaluate, make_eval_env
+from mcplanner.evaluation.protocol import evaluate, make_eval_env, percent
 from mcplanner.evaluation.reference import PUBLISHED
 from mcplanner.evaluation.tables import results_table
 from mcplanner.storage import read_json, write_json, write_text
@@ -85,16 +85,12 @@ def summarize(runs, dataset, config_name, planner, eval_seed, episodes_per_task,
     """results.json's content: mean +- std over the training seeds' runs (one entry of `evaluate` each)."""
     per_task = {k: [r['per_task_success'][k] for r in runs] for k in runs[0]['per_task_success']}
     overall = [r['overall_success'] for r in runs]
-
-    def pct(x):  # 6 decimals: a mean of 90.8 and 65.6 is 78.2, not 78.19999999999999
-        return round(float(x), 6)
-
     return {
         'dataset': dataset,
-        'overall_success_mean': pct(np.mean(overall)),
-        'overall_success_std': pct(np.std(overall)),
-        'per_task_success': {k: pct(np.mean(v)) for k, v in per_task.items()},
-        'per_task_success_std': {k: pct(np.std(v)) for k, v in per_task.items()},
+        'overall_success_mean': percent(np.mean(overall)),
+        'overall_success_std': percent(np.std(overall)),
+        'per_task_success': {k: percent(np.mean(v)) for k, v in per_task.items()},
+        'per_task_success_std': {k: percent(np.std(v)) for k, v in per_task.items()},
         'seeds': [r['train_seed'] for r in runs],
         'eval_seed': eval_seed,
         'episodes_per_task': episodes_per_task,
