@@ -64,3 +64,26 @@ def matmul_peak_flops(n=1024, repeats=20):
         jax.block_until_ready(out)
         best = max(best, 2 * n**3 * repeats / (time.perf_counter() - t))
     return best
+
+
+def planned_episodes(trained, overrides, envs, resets, seed, max_steps):
+    """A trained run's own planner and routing, with --set overrides ['planner.KEY=V', 'routing.KEY=V', ...], in
+    closed loop on `envs` -> EpisodeLog."""
+    from mcplanner import configs
+    from mcplanner.evaluation.protocol import run_planned_episodes
+    from mcplanner.planners.planner import make_planner
+
+    config = configs.planning_of(trained.config, configs.parse_overrides(overrides))
+    return run_planned_episodes(make_planner(trained, config), trained, envs, resets, seed, max_steps, False)
+
+
+def run_parser(doc, overrides=False):
+    """The arguments every bench on a trained run shares: --checkpoint RUN, --out JSON (and --set overrides)."""
+    import argparse
+
+    p = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument('--checkpoint', required=True, metavar='RUN')
+    p.add_argument('--out', default=None, help='JSON path')
+    if overrides:
+        p.add_argument('--set', action='append', default=[], metavar='SECTION.KEY=VALUE', help='planner.*, routing.*')
+    return p

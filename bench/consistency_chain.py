@@ -9,7 +9,7 @@ uses, and a map that ignores the latent collapses to one plan per query (the `sp
 G(x1, 1, 0) over latents, per element, against the data's own std around the line).
 """
 
-import argparse
+import sys
 
 import jax
 import jax.numpy as jnp
@@ -24,13 +24,14 @@ from mcplanner.training.components import load_trained
 
 TIMES = (0.3, 0.6, 0.8, 0.9, 0.95, 0.98, 1.0)
 
+sys.path.insert(0, __file__.rsplit('/', 1)[0])
+from common import run_parser  # noqa: E402
+
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument('--checkpoint', required=True)
+    p = run_parser(__doc__)
     p.add_argument('--queries', type=int, default=512)
     p.add_argument('--dataset-dir', default=None, help='default: the folder the run trained from')
-    p.add_argument('--out', default=None)
     args = p.parse_args()
     tm = load_trained(args.checkpoint)
     _, val = files.load_pair(tm.dataset, args.dataset_dir or tm.dataset_dir)

@@ -12,7 +12,7 @@ closest to the goal cell's centre, and counts the pairs that reach the goal with
 the critic alone could steer around the walls. "Scale along episodes" is the critic's median d(s_t, s_{t+k}) for
 states k steps apart inside one training episode (k real steps, an upper bound of the shortest path): the
 waypoint graph sums such short-range estimates, so their ratio to k is the graph's unit in real steps. It is
-reported over all pairs and over the pairs where the expert moved (data/step_pairs.moving: stitch episodes hover
+reported over all pairs and over the pairs where the expert moved (routing/step_scale.moving: stitch episodes hover
 at their goal for most of their 201 steps).
 """
 
@@ -22,12 +22,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from mcplanner import hardware
-from mcplanner.data import files, step_pairs
+from mcplanner.data import files
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.evaluation.protocol import make_eval_env
+from mcplanner.networks.critic import steps_to_goal
+from mcplanner.planners.routing import step_scale
 from mcplanner.storage import write_json
 from mcplanner.training.components import load_trained
-from mcplanner.training.critic_update import steps_to_goal
 
 
 def _ranks(x):
@@ -68,17 +69,17 @@ def greedy_success(geo, distance_fn, si, gi):
 
 def scale_along_episodes(tm, offsets, seed, dataset_dir=None, pairs=4000):
     """({k: the critic's median steps between training states k steps apart in one episode}, the same over the
-    pairs where the expert moved (step_pairs.moving, what calibration uses)), on pairs drawn as a run's stored
-    step pairs are (data/step_pairs.py)."""
+    pairs where the expert moved (step_scale.moving, what calibration uses)), on pairs drawn as a run's stored
+    step pairs are (routing/step_scale.draw_pairs)."""
     train, _ = files.load_pair(tm.dataset, dataset_dir)
-    drawn = step_pairs.draw(train['observations'], train['terminals'], offsets, per_offset=pairs, seed=seed)
+    drawn = step_scale.draw_pairs(train['observations'], train['terminals'], offsets, per_offset=pairs, seed=seed)
 
     def medians(a, b, k):
         v = tm.critic_net.apply(tm.critic_params, *(jnp.asarray(tm.normalizer.norm_obs(x)) for x in (a, b)))
         steps = np.asarray(steps_to_goal(v, tm.config.critic.discount))
         return {str(off): float(np.median(steps[k == off])) for off in np.unique(k)}
 
-    return medians(*drawn), medians(*step_pairs.moving(drawn))
+    return medians(*drawn), medians(*step_scale.moving(drawn))
 
 
 def main():

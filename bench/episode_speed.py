@@ -10,17 +10,19 @@ SLOW, and the net displacement over 8-step blocks as a share of the path length 
 mean speed is printed beside them. With --plot, the paths on the maze.
 """
 
-import argparse
+import sys
 
 import numpy as np
 
 from mcplanner import hardware
-from mcplanner.configs import parse_overrides, planner_of
 from mcplanner.data import files
 from mcplanner.data.registry import get_spec
-from mcplanner.evaluation.protocol import make_eval_env, run_planned_episodes
+from mcplanner.evaluation.protocol import make_eval_env
 from mcplanner.storage import write_json
 from mcplanner.training.components import load_trained
+
+sys.path.insert(0, __file__.rsplit('/', 1)[0])
+from common import planned_episodes, run_parser  # noqa: E402
 
 SLOW = 0.05  # units per step; PointMaze's expert moves about 0.2
 BLOCK = 8  # steps per block of the straightness measure (the default replanning interval)
@@ -66,21 +68,17 @@ def plot(path, dataset, log):
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument('--checkpoint', required=True)
+    p = run_parser(__doc__, overrides=True)
     p.add_argument('--task', type=int, default=1, choices=(1, 2, 3, 4, 5))
     p.add_argument('--episodes', type=int, default=8)
     p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--set', action='append', default=[], metavar='planner.KEY=VALUE')
-    p.add_argument('--out', default=None)
     p.add_argument('--plot', default=None)
     args = p.parse_args()
     tm = load_trained(args.checkpoint)
-    pc = planner_of(tm.config, parse_overrides(args.set))
     envs = [make_eval_env(tm.dataset) for _ in range(args.episodes)]
     resets = [dict(seed=args.task * 1000 + i, options=dict(task_id=args.task)) for i in range(args.episodes)]
     limit = get_spec(tm.dataset).eval_max_steps
-    log = run_planned_episodes(tm, envs, resets, pc, args.seed, limit, show_progress=False)
+    log = planned_episodes(tm, args.set, envs, resets, args.seed, limit)
     rows = []
     for path, ok, n in zip(log.paths, log.success, log.length, strict=True):
         speed, slow, straight = path_stats(path)

@@ -11,16 +11,18 @@ An expert covers one PointMaze cell (4 units) in about 25 steps. With --plot, th
 cell: the executed path and the first dense plan.
 """
 
-import argparse
+import sys
 
 import numpy as np
 
 from mcplanner import hardware
-from mcplanner.configs import parse_overrides, planner_of
 from mcplanner.data.maze_geometry import MazeGeometry
-from mcplanner.evaluation.protocol import make_eval_env, run_planned_episodes
+from mcplanner.evaluation.protocol import make_eval_env
 from mcplanner.storage import write_json
 from mcplanner.training.components import load_trained
+
+sys.path.insert(0, __file__.rsplit('/', 1)[0])
+from common import planned_episodes, run_parser  # noqa: E402
 
 DISTANCES = (1, 2, 3)
 
@@ -61,17 +63,13 @@ def plot(path, geometry, log, count=8):
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument('--checkpoint', required=True)
+    p = run_parser(__doc__, overrides=True)
     p.add_argument('--episodes', type=int, default=16, help='start/goal pairs per distance')
     p.add_argument('--max-steps', type=int, default=150)
     p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--set', action='append', default=[], metavar='planner.KEY=VALUE')
-    p.add_argument('--out', default=None)
     p.add_argument('--plot', default=None)
     args = p.parse_args()
     tm = load_trained(args.checkpoint)
-    pc = planner_of(tm.config, parse_overrides(args.set))
     env = make_eval_env(tm.dataset)
     geo = MazeGeometry.from_env(env)
     env.close()
@@ -81,7 +79,7 @@ def main():
         dict(seed=args.seed * 100_000 + i, options=dict(task_info=dict(init_ij=s, goal_ij=g)))
         for i, (s, g, _) in enumerate(pairs)
     ]
-    log = run_planned_episodes(tm, envs, resets, pc, args.seed, args.max_steps, show_progress=False)
+    log = planned_episodes(tm, args.set, envs, resets, args.seed, args.max_steps)
     dist = np.asarray([d for *_, d in pairs])
     rows = {}
     for d in DISTANCES:

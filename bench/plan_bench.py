@@ -1,7 +1,7 @@
 """Decision latency: MCPlanner (N 16, K 5, r 2) vs a Diffuser-style 100-step sampler on the same backbone.
 The planner is timed with the config's planner.endpoint and with both endpoints (chain, jump) side by side, and
-the two-level decision with and without routing through a 1,024-waypoint graph, and routed as the config's
-own planner routes (its edge and reach, line of sight through a support grid).
+the two-level decision with and without routing through a 1,024-waypoint graph (edge 4, reach 12), with and
+without line of sight through a support grid.
 
     python bench/plan_bench.py [--configs cpu paper] [--batch 64] [--out docs/results/plan_bench.json]
 
@@ -21,12 +21,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from mcplanner import configs, hardware
-from mcplanner.control import sight as sight_lib
-from mcplanner.control.hierarchy import hierarchical_plan
 from mcplanner.gctm.model import condition, make_gctm, uniform_stats
 from mcplanner.gctm.prior import linear_prior
 from mcplanner.planners.baselines.flow_matching import euler_sample
-from mcplanner.planners.mcplanner import PlannerModel, plan
+from mcplanner.planners.decision import decide
+from mcplanner.planners.mcplanner import plan
+from mcplanner.planners.planner import Planner, PlannerModel
+from mcplanner.planners.routing import Routing
+from mcplanner.planners.routing import sight as sight_lib
 from mcplanner.storage import write_json
 from mcplanner.training import critic_update
 from mcplanner.training.components import init_state
@@ -46,59 +48,52 @@ def bench(name, batch, sampler_steps):
     # The critic trains in its own phase with critic.steps > 0; same network either way.
     critic = state.critic or critic_update.create(jax.random.PRNGKey(1), OBS, config.critic)
     pm = PlannerModel(gctm, critic.net, OBS, ACT, config.model.horizon, config.critic.discount)
-    cp = critic.params
     sigma = config.model.prior_sigma
-    strides = tuple(config.model.strides)
+    base = Planner(
+        state.ema_params, critic.params, Routing(), pm, pc, configs.RoutingConfig(), tuple(config.model.strides), sigma
+    )
     key = jax.random.PRNGKey(0)
     h, n = config.model.horizon, pc.num_candidates
-
-    def routed(s, g, pr, kw):
-        dense, *_ = hierarchical_plan(pm, state.ema_params, cp, s, g, key, pc=pr, sigma=sigma, strides=strides, **kw)
-        return dense.actions
 
     def queries(b):
         r = np.random.default_rng(b)
         return jnp.asarray(r.normal(size=(b, OBS)), jnp.float32), jnp.asarray(r.normal(size=(b, OBS)), jnp.float32)
 
+    # Routing through a 1,024-waypoint graph (shapes are what cost, so random values), and the same with line of
+    # sight through a support grid the size of the giant maze's (96 x 72 cells of 0.5; random occupancy).
+    r = np.random.default_rng(7)
+    pts = jnp.asarray(r.normal(size=(WAYPOINTS, OBS)), jnp.float32)
+    graph = jnp.asarray(r.uniform(0, 100, size=(WAYPOINTS, WAYPOINTS)), jnp.float32)
+    sight = sight_lib.Sight(
+        jnp.asarray(r.uniform(size=(96, 72)) < 0.6),
+        jnp.float32([-4.0, -4.0]),
+        jnp.float32(0.5),
+        jnp.zeros(2, jnp.float32),
+        jnp.full(2, 12.0, jnp.float32),
+    )
+    rc = configs.RoutingConfig(waypoints=WAYPOINTS, edge=4, reach=12)
+    routed = {
+        'graph': base.replace(routing=Routing(waypoints=pts, graph=graph), routing_config=rc),
+        'sight': base.replace(routing=Routing(waypoints=pts, graph=graph, sight=sight), routing_config=rc),
+    }
+
     fns = {}
     for b in (1, batch):
         s, g = queries(b)
         stride = jnp.full((b,), 4, jnp.int32)
-        fns[f'mcplanner_b{b}'] = lambda s=s, g=g, st=stride: (
-            plan(pm, state.ema_params, cp, s, g, st, key, pc=pc, sigma=sigma).actions
-        )
-        # Both ways of scoring candidates: the chain's endpoint (Alg. 2) and the one-call jump G(x1, 1, 0).
-        for endpoint in ('chain', 'jump'):
-            pe = dataclasses.replace(pc, endpoint=endpoint)
-            fns[f'{endpoint}_b{b}'] = lambda s=s, g=g, st=stride, pe=pe: (
-                plan(pm, state.ema_params, cp, s, g, st, key, pc=pe, sigma=sigma).actions
-            )
-        # The plan alone, without decoding the winner's coarse subgoals (what the dense level of control calls).
-        fns[f'plan_only_b{b}'] = lambda s=s, g=g, st=stride: (
-            plan(pm, state.ema_params, cp, s, g, st, key, pc=pc, sigma=sigma, with_hierarchy=False).actions
-        )
-        fns[f'decision_b{b}'] = lambda s=s, g=g: (
-            hierarchical_plan(pm, state.ema_params, cp, s, g, key, pc=pc, sigma=sigma, strides=strides)[0].actions
-        )
-        # The same decision routed through the waypoint graph (W 1024; shapes are what cost, so random values).
-        pg = dataclasses.replace(pc, waypoints=WAYPOINTS, waypoint_edge=4, waypoint_reach=12)
-        r = np.random.default_rng(7)
-        pts = jnp.asarray(r.normal(size=(WAYPOINTS, OBS)), jnp.float32)
-        graph = jnp.asarray(r.uniform(0, 100, size=(WAYPOINTS, WAYPOINTS)), jnp.float32)
         to_goal = jnp.asarray(r.uniform(0, 100, size=(b, WAYPOINTS)), jnp.float32)
-        # The config's own routed decision: its edge and reach, and line of sight through a support grid the size
-        # of the giant maze's (96 x 72 cells of 0.5; random occupancy: the checks cost the same either way).
-        ps = dataclasses.replace(pc, waypoints=WAYPOINTS, line_of_sight=True)
-        sight = sight_lib.Sight(
-            jnp.asarray(r.uniform(size=(96, 72)) < 0.6),
-            jnp.float32([-4.0, -4.0]),
-            jnp.float32(0.5),
-            jnp.zeros(2, jnp.float32),
-            jnp.full(2, 12.0, jnp.float32),
-        )
-        routing = dict(waypoints=pts, to_goal=to_goal, graph=graph)
-        for label, pr, extra in (('graph', pg, {}), ('sight', ps, {'sight': sight})):
-            fns[f'decision_{label}_b{b}'] = functools.partial(routed, s, g, pr, {**routing, **extra})
+        fns[f'mcplanner_b{b}'] = lambda s=s, g=g, st=stride: plan(base, s, g, st, key).actions
+        # Both ways of scoring candidates: the chain's endpoint (Alg. 2) and the one-call jump G(x1, 1, 0).
+        for endpoint in configs.Endpoint:
+            pe = base.replace(config=dataclasses.replace(pc, endpoint=endpoint))
+            fns[f'{endpoint}_b{b}'] = lambda s=s, g=g, st=stride, pe=pe: plan(pe, s, g, st, key).actions
+        # The plan alone, without decoding the winner's coarse subgoals (what the dense level calls).
+        fns[f'plan_only_b{b}'] = lambda s=s, g=g, st=stride: plan(base, s, g, st, key, with_hierarchy=False).actions
+        fns[f'decision_b{b}'] = lambda s=s, g=g: decide(base, s, g, key).dense.actions
+        for label, planner in routed.items():
+            fns[f'decision_{label}_b{b}'] = functools.partial(
+                lambda p, s, g, tg: decide(p, s, g, key, to_goal=tg).dense.actions, planner, s, g, to_goal
+            )
         x1 = jnp.repeat(linear_prior(s, g, h, ACT), n, axis=0) + sigma * jax.random.normal(key, (b * n, h, OBS + ACT))
         cond = jnp.repeat(condition(s, g, stride), n, axis=0)
         sampler = jax.jit(lambda x, c: euler_sample(gctm, state.ema_params, x, c, sampler_steps))

@@ -9,7 +9,7 @@ beside it, each one's mean action norm (raw units; the data's is its per-keyfram
 averages over paths it cannot tell apart plans shorter actions than the data's.
 """
 
-import argparse
+import sys
 
 import jax
 import jax.numpy as jnp
@@ -26,13 +26,14 @@ from mcplanner.planners.baselines.flow_matching import euler_sample
 from mcplanner.storage import write_json
 from mcplanner.training.components import load_trained
 
+sys.path.insert(0, __file__.rsplit('/', 1)[0])
+from common import run_parser  # noqa: E402
+
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument('--checkpoint', required=True)
+    p = run_parser(__doc__)
     p.add_argument('--queries', type=int, default=128)
     p.add_argument('--dataset-dir', default=None, help='default: the folder the run trained from')
-    p.add_argument('--out', default=None)
     args = p.parse_args()
     tm = load_trained(args.checkpoint)
     env = make_eval_env(tm.dataset)

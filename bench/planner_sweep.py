@@ -2,11 +2,11 @@
 
     python bench/planner_sweep.py --checkpoint RUN [RUN ...] [--episodes 10] [--out docs/results/planner_sweep.json]
 
-One axis at a time around the run's planner settings (plus any --set): N in 1 4 16 32, K in 2 5 10, r in 0 2 4,
-each evaluated on tasks 1-5 with the same episodes (same env seeds) and the same trained runs. K only moves the
-plan when candidates are scored on the chain (planner.endpoint = chain: the plan is G(G(x1, 1, t_{K-1}), t_{K-1},
-0)); with the jump it changes only the pictures, so the K axis is always run on the chain. Writes the JSON and a
-PNG with one panel per axis.
+One axis at a time around the planner and routing the first run trained with (plus any --set): N in 1 4 16 32, K in
+2 5 10, r in 0 2 4, each evaluated on tasks 1-5 with the same episodes (same env seeds) and the same trained runs. K
+only moves the plan when candidates are scored on the chain (planner.endpoint = chain: the plan is G(G(x1, 1,
+t_{K-1}), t_{K-1}, 0)); with the jump it changes only the pictures, so the K axis is always run on the chain. Writes
+the JSON and a PNG with one panel per axis.
 """
 
 import argparse
@@ -33,9 +33,12 @@ def coarse_grid(k):
 
 
 def setting(base, axis, value):
+    """The Config `base` with its planner moved to `value` on `axis`."""
     if axis == 'coarse_times':
-        return dataclasses.replace(base, coarse_times=coarse_grid(value), endpoint='chain')
-    return dataclasses.replace(base, **{axis: value})
+        pc = dataclasses.replace(base.planner, coarse_times=coarse_grid(value), endpoint=configs.Endpoint.CHAIN)
+    else:
+        pc = dataclasses.replace(base.planner, **{axis: value})
+    return dataclasses.replace(base, planner=pc)
 
 
 def plot(path, rows):
@@ -66,23 +69,24 @@ def main():
     p.add_argument('--checkpoint', nargs='+', required=True, metavar='RUN')
     p.add_argument('--episodes', type=int, default=10, help='episodes per task (default 10)')
     p.add_argument('--eval-seed', type=int, default=0)
-    p.add_argument('--set', dest='overrides', action='append', default=[], metavar='planner.KEY=VALUE')
+    p.add_argument('--set', dest='overrides', action='append', default=[], metavar='SECTION.KEY=VALUE')
     p.add_argument('--axes', nargs='+', default=list(AXES), choices=list(AXES))
     p.add_argument('--out', default=None, help='JSON path; the PNG goes beside it')
     args = p.parse_args()
     t0 = time.time()
     runs = [load_trained(d) for d in args.checkpoint]
-    base = configs.planner_of(runs[0].config, configs.parse_overrides(args.overrides))
+    base = configs.planning_of(runs[0].config, configs.parse_overrides(args.overrides))
     rows, done = [], {}
     for axis in args.axes:
         for value in AXES[axis]:
-            pc = setting(base, axis, value)
+            config = setting(base, axis, value)
+            pc = config.planner
             if pc in done:  # the base setting appears on every axis: evaluate it once
                 rows.append({**done[pc], 'axis': axis, 'value': value})
                 continue
             overall, per_task = [], []
             for trained in runs:
-                result, _, _ = evaluate(trained, (1, 2, 3, 4, 5), args.episodes, args.eval_seed, pc, False)
+                result, _, _ = evaluate(trained, (1, 2, 3, 4, 5), args.episodes, args.eval_seed, config, False)
                 overall.append(result['overall_success'])
                 per_task.append(result['per_task_success'])
             row = {

@@ -6,7 +6,7 @@
 For each edge threshold: edges per waypoint, waypoints without an edge, and the edges that join cells two or more
 BFS moves apart (a hop the point cannot make without passing a wall: the wormholes that shortest paths exploit).
 Then, for OGBench's tasks 1-5 at the first threshold >= 4 (or the last), the chain of waypoints that
-control/waypoints.py would pick if every hop were executed exactly (each pick becomes the next state): whether it
+planners/routing/target.py would pick if every hop were executed exactly (each pick becomes the next state): whether it
 reaches the goal, and in how many hops, against the BFS distance. That isolates the routing from the planner.
 With --counts: for each number of waypoints W, the share of waypoint pairs the graph connects at that threshold
 (a sparse graph leaves pairs with no path, which then fall back to the critic's direct estimate); larger mazes
@@ -20,12 +20,13 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components
 
 from mcplanner import hardware
-from mcplanner.control import waypoint_graph
-from mcplanner.control import waypoints as choice
-from mcplanner.data import waypoints
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.evaluation.protocol import make_eval_env
-from mcplanner.planners.mcplanner import planner_model
+from mcplanner.planners.planner import planner_model
+from mcplanner.planners.routing import Routing
+from mcplanner.planners.routing import graph as waypoint_graph
+from mcplanner.planners.routing import target as choice
+from mcplanner.planners.routing.run_files import RunFiles
 from mcplanner.storage import write_json
 from mcplanner.training.components import load_trained
 
@@ -37,16 +38,9 @@ def routed_chain(pm, tm, pts_n, graph, start, goal, edge, reach, max_hops=60):
     to_goal = waypoint_graph.distance_to_goals(pm, tm.critic_params, pts_n, graph, g, edge)
     cur, path = start, [start]
     for hop in range(max_hops):
+        routing = Routing(waypoints=jnp.asarray(pts_n), graph=jnp.asarray(graph))
         t, *_ = choice.choose(
-            pm,
-            tm.critic_params,
-            norm.norm_obs(cur[None]),
-            g,
-            jnp.asarray(pts_n),
-            reach,
-            to_goal=jnp.asarray(to_goal),
-            graph=jnp.asarray(graph),
-            edge=edge,
+            pm, tm.critic_params, norm.norm_obs(cur[None]), g, routing, reach, edge, to_goal=jnp.asarray(to_goal)
         )
         nxt = norm.denorm_obs(np.asarray(t))[0]
         path.append(nxt)
@@ -62,7 +56,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--checkpoint', required=True)
     p.add_argument('--waypoints', type=int, default=1024)
-    p.add_argument('--draw', choices=('random', 'cover'), default='random', help='planner.waypoint_draw')
+    p.add_argument('--draw', choices=('random', 'cover'), default='random', help='routing.draw')
     p.add_argument('--edges', type=float, nargs='+', default=[2, 3, 4, 6, 8])
     p.add_argument('--reach', type=float, default=12.0)
     p.add_argument('--counts', type=int, nargs='*', default=[], help='waypoint counts for the connectivity table')
@@ -74,7 +68,8 @@ def main():
     pm = planner_model(tm)
     env = make_eval_env(tm.dataset)
     geo = MazeGeometry.from_env(env)
-    pts = waypoints.ensure(args.checkpoint, tm.dataset, args.waypoints, tm.dataset_dir, method=args.draw)
+    run_files = RunFiles(tm)
+    pts = run_files.waypoints(args.waypoints, args.draw)
     pts_n = tm.normalizer.norm_obs(pts)
     cells = np.array([geo.cell_index(geo.xy_to_ij(x)) for x in pts])
     bfs = geo.dist[cells][:, cells]
@@ -114,9 +109,7 @@ def main():
     env.close()
     connectivity = []
     for count in args.counts:
-        sub = tm.normalizer.norm_obs(
-            waypoints.ensure(args.checkpoint, tm.dataset, count, tm.dataset_dir, method=args.draw)
-        )
+        sub = tm.normalizer.norm_obs(run_files.waypoints(count, args.draw))
         reach = np.isfinite(waypoint_graph.graph_distances(pm, tm.critic_params, sub, edge))
         n_comp, labels = connected_components(reach, directed=True, connection='strong')
         connectivity.append(

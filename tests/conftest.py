@@ -37,7 +37,7 @@ def tiny_run(tmp_path_factory, data_dir, tiny_config):
 @pytest.fixture(autouse=True, scope='module')
 def _free_compiled_programs():
     """Drop JAX's compiled programs after each test module. The whole suite compiles hundreds of jitted updates
-    and planners; kept alive together they made XLA's CPU compiler abort late in a full run (session 3), while
+    and planners; kept alive together they made XLA's CPU compiler abort late in a full run, while
     every module passed on its own."""
     yield
     import jax

@@ -54,6 +54,7 @@ def test_data_info(data_dir, capsys):
     assert '4 episodes' in out and 'length 1001-1001' in out
 
 
+@pytest.mark.slow
 def test_end_to_end_tiny(tmp_path, data_dir, monkeypatch, capsys):
     monkeypatch.setenv('OGBENCH_DATA_DIR', data_dir)
     workdir = str(tmp_path / 'run')
@@ -84,17 +85,17 @@ def test_end_to_end_tiny(tmp_path, data_dir, monkeypatch, capsys):
     assert 'decision latency' in out and 'routed through' not in out
     routed = [
         '--set',
-        'planner.waypoints=16',
+        'routing.waypoints=16',
         '--set',
-        'planner.waypoint_edge=8',
+        'routing.edge=8',
         '--set',
-        'planner.line_of_sight=true',
+        'routing.line_of_sight=true',
     ]
     assert main(['plan', 'pointmaze-medium-navigate-v0', '--checkpoint', workdir, '--task', '2', *routed]) == 0
     assert 'routed through 16 waypoints' in capsys.readouterr().out  # the eval's first decision, graph and sight
     bad = ['--set', 'train.steps=1']  # training settings are fixed by the checkpoint
     assert main(['plan', 'pointmaze-medium-navigate-v0', '--checkpoint', workdir, '--task', '2', *bad]) == 2
-    assert 'only planner.* overrides apply to a trained run, not train.steps' in capsys.readouterr().err
+    assert 'only planner.* and routing.* overrides apply to a trained run, not train.steps' in capsys.readouterr().err
     assert (
         main(['plan', 'pointmaze-medium-navigate-v0', '--checkpoint', workdir, '--start', '8,0', '--goal', '0,0']) == 2
     )  # (8, 0) is a wall cell of the medium maze
@@ -116,6 +117,7 @@ def test_end_to_end_tiny(tmp_path, data_dir, monkeypatch, capsys):
         assert key in row
 
 
+@pytest.mark.slow
 def test_main_job_runs_with_the_critic_phase(tmp_path, data_dir, capsys):
     """`mcplanner run`: data (kept: present) -> critic phase -> GCTM -> eval (5 tasks) -> table."""
     workdir = str(tmp_path / 'main')

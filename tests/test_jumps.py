@@ -1,4 +1,4 @@
-"""Jumps in the data (data/jumps.py) and the planner staying out of the gambling ones (control/hazards.py)."""
+"""Jumps in the data (data/jumps.py) and the planner staying out of the gambling ones (routing/hazards.py)."""
 
 import dataclasses
 
@@ -6,11 +6,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from kit import make
 from mcplanner.configs import PlannerConfig
-from mcplanner.control import hazards, waypoint_graph
 from mcplanner.data import jumps
 from mcplanner.data.normalizer import Normalizer
-from mcplanner.planners.mcplanner import PlannerModel, plan
+from mcplanner.planners.mcplanner import plan
+from mcplanner.planners.planner import PlannerModel
+from mcplanner.planners.routing import Routing, hazards
+from mcplanner.planners.routing.run_files import RunFiles
+from mcplanner.training.components import load_trained
 
 
 def walk(start, steps):
@@ -55,24 +59,21 @@ def test_gambles_are_sources_whose_landings_spread():
     # to (30, 30): a deterministic shortcut, no disc.
     origins = np.array([[-0.1, 0.0], [0.1, 0.0], [0.0, 0.1], [0.0, -0.1], [20.0, 20.0], [20.1, 20.0]], np.float32)
     landings = np.array([[10, 0], [0, 10], [10, 0], [0, 10], [30, 30], [30, 30]], np.float32)
-    centres, radii = jumps.gambles(origins, landings, step)
+    centres, radii = hazards.gambles(origins, landings, step)
     np.testing.assert_allclose(centres, [[0.0, 0.0]], atol=1e-6)
     np.testing.assert_allclose(radii, [0.1], atol=1e-6)
-    empty = jumps.gambles(np.zeros((0, 2), np.float32), np.zeros((0, 2), np.float32), step)
+    empty = hazards.gambles(np.zeros((0, 2), np.float32), np.zeros((0, 2), np.float32), step)
     assert empty[0].shape == (0, 2) and empty[1].shape == (0,)
 
 
-def test_save_load_and_ensure_on_a_maze_without_jumps(tiny_run, tmp_path):
-    # Training saves them; PointMaze medium has no teleporters, so no discs and a step near 0.28 (the data's).
-    centres, radii, step = jumps.load(tiny_run)
-    assert centres.shape == (0, 2) and radii.shape == (0,) and 0.1 < step < 0.5
-    jumps.save(str(tmp_path), np.ones((1, 2), np.float32), np.full(1, 2.0, np.float32), 0.3)
-    c, r, s = jumps.load(str(tmp_path))
-    np.testing.assert_allclose(c, [[1, 1]]), np.testing.assert_allclose(r, [2.0]), np.testing.assert_allclose(s, 0.3)
-    assert jumps.load(str(tmp_path / 'none')) is None
+def test_a_maze_without_jumps_has_no_gambles_and_the_file_is_kept(tiny_run):
+    run = RunFiles(load_trained(tiny_run))
+    centres, radii = run.gambles()  # PointMaze medium has no teleporters
+    assert centres.shape == (0, 2) and radii.shape == (0,)
+    assert run.gambles()[0].shape == (0, 2)  # read back from RUN/routing/gambles.npz
 
 
-def test_outside_entered_and_the_travel_bound_are_exact():
+def test_outside_and_entered_are_exact():
     centres, radii = np.array([[0.0, 0.0]], np.float32), np.array([1.0], np.float32)
     xy = np.array([[1.4, 0.0], [1.6, 0.0], [0.0, 0.0]], np.float32)
     np.testing.assert_array_equal(hazards.outside(xy, centres, radii, margin=0.5), [False, True, False])
@@ -81,13 +82,6 @@ def test_outside_entered_and_the_travel_bound_are_exact():
     plans = norm.norm_obs(np.array([[[3.0, 0.0], [1.4, 0.0]], [[3.0, 0.0], [1.6, 0.0]]], np.float32))
     np.testing.assert_array_equal(hazards.entered(jnp.asarray(plans), d), [1.0, 0.0])  # raw 1.4 < 1.5 <= 1.6
     assert hazards.discs(np.zeros((0, 2)), np.zeros(0), 0.5, norm) is None
-    # Two points 5 apart that the critic puts 2 steps apart: at most 0.5 per step, that is 10 steps; 4 steps
-    # apart by the critic at most 2.5 per step stays 4; no bound leaves the critic's.
-    steps = np.array([[2.0, 4.0]], np.float32)
-    a, b = np.zeros((1, 2)), np.array([[5.0, 0.0], [5.0, 0.0]])
-    np.testing.assert_allclose(waypoint_graph.travel_bound(steps, a, b, 0.5), [[10.0, 10.0]])
-    np.testing.assert_allclose(waypoint_graph.travel_bound(steps, a, b, 2.5), [[2.0, 4.0]])
-    np.testing.assert_allclose(waypoint_graph.travel_bound(steps, a, b, None), steps)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,9 +96,9 @@ def test_plan_stays_out_of_a_disc_on_the_straight_line():
     start, goal = jnp.zeros((1, 2)), jnp.array([[2.0, 0.0]])
     norm = Normalizer(np.zeros(2, np.float32), np.ones(2, np.float32), np.zeros(1), np.ones(1))
     d = hazards.discs(np.array([[1.0, 0.0]]), np.array([0.2]), 0.1, norm)  # the line passes x = 0.86, 1.14
-    args = (pm, {}, None, start, goal, jnp.ones(1, jnp.int32), jax.random.PRNGKey(0))
-    free = plan(*args, pc=pc, sigma=0.3)
-    safe = plan(*args, pc=pc, sigma=0.3, discs=d)
+    args = (start, goal, jnp.ones(1, jnp.int32), jax.random.PRNGKey(0))
+    free = plan(make(pm, {}, pc=pc), *args)
+    safe = plan(make(pm, {}, pc=pc, routing=Routing(discs=d)), *args)
     assert float(hazards.entered(free.states, d)[0]) == 1.0  # the closest endpoint goes through the disc
     assert float(hazards.entered(safe.states, d)[0]) == 0.0
     scores = np.asarray(safe.candidate_scores[0])

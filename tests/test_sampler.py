@@ -57,29 +57,6 @@ def test_action_is_mean_over_stride():
     np.testing.assert_allclose(b.actions[0, :, 0], np.array([11.5, 15.5, 19.5]) / 100.0, rtol=1e-6)
 
 
-def test_arrival_windows_hold_their_keyframe_with_the_zero_action():
-    obs, act, term = synthetic([100])
-    norm = Normalizer(
-        np.zeros(2, np.float32), np.ones(2, np.float32), np.full(2, 0.5, np.float32), np.full(2, 2.0, np.float32)
-    )
-    s = WindowSampler(obs, act, term, horizon=8, strides=[1], normalizer=norm)
-    rng = np.random.default_rng(0)
-    b = s.sample(rng, 400, arrive_prob=0.5)
-    times = b.states[..., 1]
-    moving = np.diff(times, axis=1) == 1  # [B, H-1]: still on the data's clock
-    held = ~moving.all(axis=1)
-    assert 0.4 < held.mean() < 0.6
-    for row in np.flatnonzero(held):
-        j = int(np.argmin(moving[row]))  # the arrival keyframe: the data's state, then copies of it
-        assert 1 <= j <= 6 and not moving[row, j:].any()  # once held, held to the end
-        np.testing.assert_array_equal(b.states[row, j:], np.broadcast_to(b.states[row, j], (8 - j, 2)))
-        np.testing.assert_allclose(b.actions[row, j:], -0.25)  # normalized zero action: (0 - 0.5) / 2
-        np.testing.assert_allclose(b.actions[row, :j, 0], (times[row, :j] / 100.0 - 0.5) / 2.0, rtol=1e-6)
-    np.testing.assert_array_equal(b.goal, b.states[:, -1])
-    plain = s.sample(np.random.default_rng(0), 400)
-    assert (np.diff(plain.states[..., 1], axis=1) == 1).all()
-
-
 def test_window_crossing_is_refused():
     obs, act, term = synthetic([10, 10])
     s = WindowSampler(obs, act, term, horizon=3, strides=[2], normalizer=identity_normalizer())

@@ -7,11 +7,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mcplanner.control import step_scale
-from mcplanner.control import waypoints as choice
-from mcplanner.data import step_pairs
 from mcplanner.errors import UserError
-from mcplanner.planners.mcplanner import PlannerModel
+from mcplanner.planners.planner import PlannerModel
+from mcplanner.planners.routing import Routing, step_scale
+from mcplanner.planners.routing import target as choice
+from mcplanner.planners.routing.run_files import RunFiles
+from mcplanner.training.components import load_trained
 
 GAMMA = 0.99
 
@@ -47,12 +48,12 @@ SQ = PlannerModel(gctm=StillGCTM(), critic_net=SquareCritic(), obs_dim=1, act_di
 def test_pairs_are_k_steps_apart_inside_one_episode():
     obs = np.repeat(np.arange(100, dtype=np.float32)[:, None], 2, axis=1)  # row i holds (i, i)
     terminals = (np.arange(100) % 10 == 9).astype(np.float32)  # ten episodes of ten steps
-    a, b, k = step_pairs.draw(obs, terminals, offsets=(1, 4, 16), per_offset=50, seed=0)
+    a, b, k = step_scale.draw_pairs(obs, terminals, offsets=(1, 4, 16), per_offset=50, seed=0)
     np.testing.assert_array_equal(b[:, 0] - a[:, 0], k)
     np.testing.assert_array_equal(a[:, 0] // 10, b[:, 0] // 10)  # never across an episode's end
     assert set(np.unique(k)) == {1, 4}  # 16 steps fit in no ten-step episode
     with pytest.raises(UserError, match='longer episodes'):
-        step_pairs.draw(obs, terminals, offsets=(16,))
+        step_scale.draw_pairs(obs, terminals, offsets=(16,))
 
 
 def test_moving_drops_the_pairs_where_the_expert_hovers():
@@ -60,7 +61,7 @@ def test_moving_drops_the_pairs_where_the_expert_hovers():
     a = np.zeros((8, 2), np.float32)
     moved = np.array([0.1, 2.0, 3.0, 4.0, 0.5, 6.0, 7.0, 8.0], np.float32)  # per offset: one hovering pair
     b = np.stack([moved, np.zeros(8, np.float32)], axis=1)
-    a2, b2, k2 = step_pairs.moving((a, b, k), share=0.5, quantile=1.0)  # keep >= half of each offset's largest
+    a2, b2, k2 = step_scale.moving((a, b, k), share=0.5, quantile=1.0)  # keep >= half of each offset's largest
     np.testing.assert_array_equal(b2[:, 0], [2.0, 3.0, 4.0, 6.0, 7.0, 8.0])
     np.testing.assert_array_equal(k2, [4, 4, 4, 16, 16, 16])
     assert a2.shape == (6, 2)
@@ -82,24 +83,21 @@ def test_fit_puts_each_offsets_median_on_its_offset_and_apply_interpolates():
 def test_reach_is_in_real_steps_once_calibrated():
     points = jnp.array([[1.0, 0.0], [2.0, 0.0]])  # the critic: 10 and 20 steps from the origin
     goal, obs = jnp.array([[6.0, 0.0]]), jnp.zeros((1, 2))
-    target, dist, _ = choice.choose(PM, None, obs, goal, points, reach=30.0)
+    target, dist, _ = choice.choose(PM, None, obs, goal, Routing(waypoints=points), 30.0, 0.0)
     np.testing.assert_allclose(target[0], [2.0, 0.0], atol=1e-6)
     double = (jnp.array([0.0, 100.0]), jnp.array([0.0, 200.0]))  # real steps = twice the critic's
-    target, dist, _ = choice.choose(PM, None, obs, goal, points, reach=30.0, knots=double)
+    target, dist, _ = choice.choose(PM, None, obs, goal, Routing(waypoints=points, knots=double), 30.0, 0.0)
     np.testing.assert_allclose(target[0], [1.0, 0.0], atol=1e-6)  # [2, 0] is now 40 real steps away
     np.testing.assert_allclose(dist[0], 20.0, rtol=1e-3)
 
 
-def test_training_stores_step_pairs_and_ensure_redraws_them(tiny_run, data_dir, tmp_path):
-    a, b, k = step_pairs.load(tiny_run)
+def test_run_files_keep_the_step_pairs_drawn_from_the_training_file(tiny_run, data_dir):
+    from mcplanner.data import files
+
+    a, b, k = RunFiles(load_trained(tiny_run)).step_pairs()
     assert a.shape == b.shape and a.shape[0] == k.shape[0] > 0
-    assert set(np.unique(k)) <= set(step_pairs.OFFSETS)
-    old = str(tmp_path / 'old_run')  # a run trained before step pairs existed
-    os.makedirs(old)
-    assert step_pairs.load(old) is None
-    a2, _, k2 = step_pairs.ensure(old, 'pointmaze-medium-navigate-v0', data_dir)
-    assert os.path.exists(os.path.join(old, step_pairs.FILE)) and len(a2) == len(k2) > 0
-    with open(os.path.join(old, step_pairs.FILE), 'wb') as f:
-        f.write(b'not an npz')
-    with pytest.raises(UserError, match='unreadable'):
-        step_pairs.load(old)
+    assert set(np.unique(k)) <= set(step_scale.OFFSETS)
+    train, _ = files.load_pair('pointmaze-medium-navigate-v0', data_dir)
+    expect = step_scale.draw_pairs(train['observations'], train['terminals'], seed=0)
+    np.testing.assert_array_equal(a, expect[0]) and np.testing.assert_array_equal(k, expect[2])
+    assert os.path.exists(os.path.join(tiny_run, 'routing', 'step_pairs.npz'))

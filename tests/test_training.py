@@ -117,6 +117,7 @@ def test_ema_update_formula(setup):
     assert 'critic/value_loss' in metrics
 
 
+@pytest.mark.slow
 def test_smoke_training_lowers_the_loss(tmp_path, data_dir, tiny_config):
     """A short run lowers the loss on a fixed batch with fixed randomness (t, eps, pairing): the whole jitted
     update, optimizer included, makes progress on its objective. (On fresh batches the tiny model is at its noise
@@ -138,6 +139,7 @@ def test_smoke_training_lowers_the_loss(tmp_path, data_dir, tiny_config):
     assert [int(r['step']) for r in read_csv(str(tmp_path / 'metrics.csv'))] == [5, 10, 15, 20]
 
 
+@pytest.mark.slow
 def test_resume_continues_exactly(tmp_path, data_dir, tiny_config, tiny_run):
     """20 steps in one go (tiny_run) == 10 steps, stop, resume to 20."""
     workdir = str(tmp_path / 'split')
@@ -204,6 +206,7 @@ def test_critic_mc_lower_bound():
     assert v[3] == -np.inf
 
 
+@pytest.mark.slow
 def test_critic_phase_trains_resumes_exactly_and_is_loaded(tmp_path, data_dir, tiny_config, tiny_run, monkeypatch):
     """critic.steps > 0: the critic trains in its own phase into RUN/critic, not inside the GCTM update; 2 chunks
     in one call equal 1 chunk, stop, resume; load_trained prefers it to the state's (absent) critic."""

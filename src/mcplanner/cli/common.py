@@ -7,37 +7,34 @@ import sys
 from mcplanner import configs
 
 
+def _add_set(p, metavar, help):
+    p.add_argument('--set', dest='overrides', action='append', default=[], metavar=metavar, help=help)
+
+
 def add_config_args(p, default='cpu'):
     p.add_argument('--config', default=default, choices=configs.NAMED, help=f'named config (default: {default})')
-    p.add_argument(
-        '--set',
-        dest='overrides',
-        action='append',
-        default=[],
-        metavar='SECTION.KEY=VALUE',
-        help='override a config value, e.g. --set train.steps=2000 (repeatable)',
-    )
+    _add_set(p, 'SECTION.KEY=VALUE', 'override a config value, e.g. --set train.steps=2000 (repeatable)')
 
 
 def add_planner_overrides(p):
-    p.add_argument(
-        '--set',
-        dest='overrides',
-        action='append',
-        default=[],
-        metavar='planner.KEY=VALUE',
-        help='override planner settings, e.g. --set planner.waypoints=2048 (the base is the current planner '
-        "of the run's named config, e.g. configs/cpu.json)",
+    _add_set(
+        p,
+        'SECTION.KEY=VALUE',
+        'override planner.* or routing.* settings, e.g. --set routing.waypoints=0 (the base is the planner and '
+        'routing the run trained with, in RUN/config.json; repeatable)',
     )
 
 
-def planner_from_args(args, run_config):
-    """The planner a trained run plans with, plus --set (add_planner_overrides); training keys are refused."""
-    return configs.planner_of(run_config, configs.parse_overrides(args.overrides))
+def planning_from_args(args, run_config):
+    """(the Config a trained run plans with, the overrides) for --set (add_planner_overrides); training keys
+    are refused."""
+    overrides = configs.parse_overrides(args.overrides)
+    return configs.planning_of(run_config, overrides), overrides
 
 
-def config_from_args(args):
-    return configs.load(args.config, configs.parse_overrides(args.overrides))
+def config_from_args(args, dataset=None):
+    """The named config --config with its presets for `dataset` and --set applied."""
+    return configs.load(args.config, configs.parse_overrides(args.overrides), dataset=dataset)
 
 
 def command_line():

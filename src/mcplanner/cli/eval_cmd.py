@@ -2,7 +2,8 @@
 
 import os
 
-from mcplanner.cli.common import add_planner_overrides, command_line, planner_from_args, print_eval_summary
+from mcplanner import run_folder
+from mcplanner.cli.common import add_planner_overrides, command_line, planning_from_args, print_eval_summary
 from mcplanner.errors import UserError
 from mcplanner.evaluation.report import evaluate_runs
 
@@ -12,7 +13,8 @@ def add_parser(sub):
         'eval',
         help='evaluate trained runs under the OGBench protocol',
         description='Tasks 1-5, 50 episodes each by default, success as the env reports it. Several '
-        '--checkpoint dirs (training seeds) give mean +- std. Writes results.json, table.md, plots/.',
+        '--checkpoint dirs (training seeds) give mean +- std. Each run plans with the planner and routing it '
+        'trained with (RUN/config.json), plus --set. Writes results.json, table.md, plots/.',
     )
     p.add_argument('dataset')
     p.add_argument('--checkpoint', nargs='+', required=True, metavar='DIR', help='run folder(s) from `mcplanner train`')
@@ -34,21 +36,21 @@ def run(args):
     first = load_trained(args.checkpoint[0])
     if first.dataset != args.dataset:
         raise UserError(f'{args.checkpoint[0]} was trained on {first.dataset}, not {args.dataset}')
-    planner = planner_from_args(args, first.config)
+    _, overrides = planning_from_args(args, first.config)  # refuses training keys before any work
     ec = first.config.eval
     tasks = tuple(args.tasks or ec.tasks)
     bad = [t for t in tasks if not 1 <= t <= 5]
     if bad:
         raise UserError(f'--tasks {bad}: OGBench tasks are 1 to 5')
     episodes = args.episodes or ec.episodes_per_task
-    out = args.out or os.path.join(args.checkpoint[0], 'eval')
+    out = args.out or run_folder.path(args.checkpoint[0], run_folder.EVAL)
     s = evaluate_runs(
         args.checkpoint,
         out,
         tasks,
         episodes,
         args.eval_seed,
-        planner,
+        overrides,
         command_line(),
         show_progress=not args.no_progress,
     )

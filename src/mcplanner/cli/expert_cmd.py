@@ -64,7 +64,7 @@ def run_train(args):
 def run_eval(args):
     import json
 
-    from mcplanner.expert.evaluate import direction_following, maze_success
+    from mcplanner.evaluation.expert import direction_following, maze_success
     from mcplanner.expert.train import load_expert, minutes_until
 
     _check_agent(args.agent)

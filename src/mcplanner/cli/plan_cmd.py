@@ -2,19 +2,14 @@
 a picture."""
 
 import os
-import time
 
-import jax
 import numpy as np
 
-from mcplanner.cli.common import add_planner_overrides, planner_from_args
-from mcplanner.control.closed_loop import prepare_routing
-from mcplanner.control.hierarchy import hierarchical_plan
+from mcplanner.cli.common import add_planner_overrides, planning_from_args
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.errors import UserError
 from mcplanner.evaluation.plots import plot_plan
-from mcplanner.evaluation.protocol import make_eval_env, routing_data
-from mcplanner.planners.mcplanner import planner_model
+from mcplanner.evaluation.protocol import make_eval_env
 
 
 def add_parser(sub):
@@ -58,7 +53,20 @@ def check_free(geometry, xy, name):
         )
 
 
+def query_xy(args, env):
+    """(start, goal) raw xy of --task or --start/--goal."""
+    if args.task is not None:
+        if not 1 <= args.task <= 5:
+            raise UserError(f'--task {args.task}: OGBench tasks are 1 to 5')
+        info = env.unwrapped.task_infos[args.task - 1]
+        return np.asarray(info['init_xy'], np.float32), np.asarray(info['goal_xy'], np.float32)
+    if args.start is None or args.goal is None:
+        raise UserError('give --start X,Y and --goal X,Y, or --task K')
+    return parse_xy(args.start, 'start'), parse_xy(args.goal, 'goal')
+
+
 def run(args):
+    from mcplanner.planners.query import plan_query
     from mcplanner.training.components import load_trained
 
     if not args.dataset.startswith('pointmaze'):
@@ -66,78 +74,37 @@ def run(args):
     trained = load_trained(args.checkpoint)
     if trained.dataset != args.dataset:
         raise UserError(f'{args.checkpoint} was trained on {trained.dataset}, not {args.dataset}')
+    if args.stride is not None and args.stride not in trained.strides:
+        raise UserError(f'--stride {args.stride}: this run was trained on strides {list(trained.strides)}')
     env = make_eval_env(args.dataset)
     geometry = MazeGeometry.from_env(env)
-    if args.task is not None:
-        if not 1 <= args.task <= 5:
-            raise UserError(f'--task {args.task}: OGBench tasks are 1 to 5')
-        info = env.unwrapped.task_infos[args.task - 1]
-        start, goal = np.asarray(info['init_xy'], np.float32), np.asarray(info['goal_xy'], np.float32)
-    elif args.start is None or args.goal is None:
-        raise UserError('give --start X,Y and --goal X,Y, or --task K')
-    else:
-        start, goal = parse_xy(args.start, 'start'), parse_xy(args.goal, 'goal')
+    start, goal = query_xy(args, env)
+    env.close()
     check_free(geometry, start, 'start')
     check_free(geometry, goal, 'goal')
-    env.close()
-    pm = planner_model(trained)
-    norm = trained.normalizer
-    pc = planner_from_args(args, trained.config)
-    strides = tuple(trained.strides)
-    if args.stride is not None and args.stride not in strides:
-        raise UserError(f'--stride {args.stride}: this run was trained on strides {list(strides)}')
-    s, g = norm.norm_obs(start[None]), norm.norm_obs(goal[None])
-    routing = prepare_routing(trained, pm, pc, goal[None], **routing_data(trained, pc))
-
-    def call(key):
-        return hierarchical_plan(
-            pm,
-            trained.params,
-            trained.critic_params,
-            s,
-            g,
-            key,
-            pc=pc,
-            sigma=trained.config.model.prior_sigma,
-            strides=strides,
-            force_stride=args.stride,
-            **routing.plan_kwargs(np.zeros(1, np.int64)),
-        )
-
-    key = jax.random.PRNGKey(args.seed)
-    jax.block_until_ready(call(key))  # compile
-    times = []
-    for i in range(10):
-        t = time.perf_counter()
-        out = jax.block_until_ready(call(jax.random.fold_in(key, i)))
-        times.append(time.perf_counter() - t)
-    dense, coarse, stride, subgoal, route = call(key)
-    latency = 1000 * float(np.median(times))
+    config, _ = planning_from_args(args, trained.config)
+    q = plan_query(trained, config, start, goal, args.seed, args.stride)
     path = args.out or os.path.join(args.checkpoint, 'plan.png')
-    plot_plan(
-        path,
-        geometry,
-        start,
-        goal,
-        coarse=norm.denorm_obs(np.asarray(coarse.states[0])),
-        dense=norm.denorm_obs(np.asarray(dense.states[0])),
-        title=f'{args.dataset}: coarse stride {int(stride[0])}, {latency:.1f} ms per decision',
-    )
-    walls = int(geometry.in_wall(norm.denorm_obs(np.asarray(coarse.states[0]))).sum())
+    title = f'{args.dataset}: coarse stride {q.stride}, {q.latency_ms:.1f} ms per decision'
+    plot_plan(path, geometry, start, goal, coarse=q.coarse, dense=q.dense, title=title)
+    pc = config.planner
     print(
-        f'decision latency: {latency:.2f} ms (median of 10, N={pc.num_candidates}, K={len(pc.coarse_times)}, '
+        f'decision latency: {q.latency_ms:.2f} ms (median of 10, N={pc.num_candidates}, K={len(pc.coarse_times)}, '
         f'r={pc.refine_steps}; coarse + dense level)'
     )
-    print(
-        f'coarse stride {int(stride[0])}; coarse keyframes in walls: {walls}/{coarse.states.shape[1]}; '
-        f'estimated route to the goal: {float(route[0]):.0f} steps'
-    )
-    if routing.waypoints is not None:
-        target = norm.denorm_obs(np.asarray(coarse.states[0, -1]))
+    walls = int(geometry.in_wall(q.coarse).sum())
+    print(f'coarse stride {q.stride}; coarse keyframes in walls: {walls}/{len(q.coarse)}')
+    if q.route is None:
         print(
-            f'routed through {routing.waypoints.shape[0]} waypoints (graph built once in {routing.seconds:.1f} s); '
-            f'coarse target {target[0]:.2f},{target[1]:.2f}'
+            'no route found: the waypoint graph connects no path from the start to the goal; the coarse level '
+            'heads for the reachable waypoint the critic puts nearest the goal'
+        )
+    else:
+        print(f'estimated route to the goal: {q.route:.0f} steps')
+    if q.waypoints:
+        print(
+            f'routed through {q.waypoints} waypoints (routing built once in {q.build_seconds:.1f} s); '
+            f'coarse target {q.target[0]:.2f},{q.target[1]:.2f}'
         )
     print(f'picture: {path}')
-    del out
     return 0

@@ -1,7 +1,6 @@
 """`mcplanner run`: the main job on the embedded default, data -> train -> eval -> report, resumable."""
 
-import os
-
+from mcplanner import run_folder
 from mcplanner.cli.common import (
     add_config_args,
     command_line,
@@ -38,7 +37,7 @@ def add_parser(sub):
 
 
 def run(args):
-    config = config_from_args(args)
+    config = config_from_args(args, args.dataset)
     progress = not args.no_progress
     print(f'[1/3] data: {args.dataset}')
     made = make_dataset(
@@ -47,11 +46,11 @@ def run(args):
     print(f'      {made["status"]}: {made["paths"][0]}')
     workdir = args.workdir or default_workdir(args.dataset, config.name, config.train.seed)
     print(f'[2/3] train: {config.name} config, {config.train.steps} steps -> {workdir}')
-    has_ckpt = os.path.isdir(os.path.join(workdir, 'checkpoints')) and os.listdir(os.path.join(workdir, 'checkpoints'))
-    train(config, args.dataset, workdir, args.dataset_dir, resume=bool(has_ckpt), show_progress=progress)
+    resume = run_folder.has_checkpoints(workdir)
+    train(config, args.dataset, workdir, args.dataset_dir, resume=resume, show_progress=progress)
     episodes = args.eval_episodes
     print(f'[3/3] eval: tasks {list(config.eval.tasks)}, {episodes} episodes each')
-    out = os.path.join(workdir, 'eval')
+    out = run_folder.path(workdir, run_folder.EVAL)
     summary = evaluate_runs(
         [workdir], out, config.eval.tasks, episodes, config.eval.seed, None, command_line(), show_progress=progress
     )

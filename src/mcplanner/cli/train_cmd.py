@@ -31,7 +31,7 @@ def add_parser(sub):
 
 
 def run(args):
-    config = config_from_args(args)
+    config = config_from_args(args, args.dataset)
     if args.seed is not None:
         config = dataclasses.replace(config, train=dataclasses.replace(config.train, seed=args.seed))
     workdir = args.workdir or default_workdir(args.dataset, config.name, config.train.seed)

@@ -1,6 +1,9 @@
-"""Typed configs. Defaults are the paper's Table 4; named configs (`paper`, `cpu`) are JSON overrides."""
+"""Typed configs. Defaults are the paper's Table 4; named configs (`paper`, `cpu`) are JSON overrides, and a
+named config may carry per-dataset presets (a pattern of dataset names -> overrides) that apply before `--set`."""
 
 import dataclasses
+import enum
+import fnmatch
 import json
 from importlib import resources
 
@@ -36,7 +39,6 @@ class TrainConfig:
     double_every: int = 100_000  # ... and doubles every 100k iterations (Table 4)
     n_max: int = 1024
     teacher_steps: int = 2  # at most this many Heun steps from t to u (the EMA teacher)
-    top_fraction: float = 0.0  # share of L_GCTM samples with t = 1, the planner's query time (0: t uniform on the grid)
     ot: bool = True  # conditional OT pairing (False: the "w/o OT" ablation)
     ot_epsilon: float = 0.01
     ot_iterations: int = 30
@@ -45,7 +47,6 @@ class TrainConfig:
     ctrl_normalized: bool = False  # True: squared cosine of Jacobian column groups (scale-free), not Eq. 14's dots
     ms_subbatch: int = 16  # samples per batch for L_MS (unbiased: a uniform sub-batch and one random interval)
     ctrl_subbatch: int = 16  # samples per batch for L_ctrl (unbiased: a uniform sub-batch)
-    arrive_prob: float = 0.0  # share of windows that stop at a keyframe and hold there (data/sampler.py; not in paper)
     split_at_jumps: bool = True  # windows never straddle a teleport in the data (data/jumps.split; not in paper)
     grad_clip: float = 1.0
     seed: int = 0
@@ -68,32 +69,51 @@ class CriticConfig:
     batch_size: int = 1024  # of the own phase (OGBench's GCIVL batch); alongside, the critic uses train.batch_size
 
 
+class Endpoint(enum.StrEnum):
+    CHAIN = 'chain'  # Alg. 2's chain: G(G(x1, 1, t_{K-1}), t_{K-1}, 0)
+    JUMP = 'jump'  # G(x1, 1, 0): the same point for a consistent model, at half the sequential calls
+
+
+class DenseValue(enum.StrEnum):
+    HOPS = 'hops'  # the critic's feasibility of the plan's consecutive keyframes
+    PROGRESS = 'progress'  # hops + V(tau_j, goal) where the executed part of the plan ends
+
+
+class Draw(enum.StrEnum):
+    RANDOM = 'random'  # uniform over the data's rows
+    COVER = 'cover'  # farthest-point sampling: spread evenly over the space the data visits
+
+
 @dataclasses.dataclass(frozen=True)
 class PlannerConfig:
+    """Alg. 2 and its two levels in environment time (planners/mcplanner.py, planners/decision.py)."""
+
     num_candidates: int = 16  # N (Table 4)
     top_m: int = 4  # (Table 4)
     refine_steps: int = 2  # r (Table 4)
     refine_lr: float = 0.05  # step size on eps (in units of the latent's std)
     beta: float = 0.1  # weight of the critic's value in the score
-    coarse_value: str = 'hops'  # the coarse plan's critic value: 'hops' (feasibility) or 'subgoal' (through it)
-    dense_value: str = 'hops'  # the dense plan's: 'hops', or 'progress' (+ V where the executed part ends)
+    dense_value: DenseValue = DenseValue.HOPS  # the dense plan's critic term
     coarse_times: tuple = (0.8, 0.6, 0.4, 0.2, 0.0)  # K = 5 coarse queries t_k (Eq. 16)
-    endpoint: str = 'chain'  # the scored plan: 'chain' (Alg. 2's last interval) or 'jump' (G(x1, 1, 0), one call)
+    endpoint: Endpoint = Endpoint.CHAIN  # the plan that candidates are scored and refined on
     fine_per_interval: int = 2  # fine times per coarse interval (Eq. 17)
     warm_start: bool = True  # candidate 0 of each level reuses the previous decision's latent (not in the paper)
-    waypoints: int = 0  # W dataset states the critic may route the coarse level through (0: off; control/waypoints)
-    waypoint_draw: str = 'random'  # how they are drawn: 'random' rows or 'cover' (farthest-point; data/waypoints)
-    waypoint_reach: int = 0  # steps beyond which the coarse level goes to a waypoint (0: the largest stride's span)
-    waypoint_edge: int = 0  # > 0: distances to the goal along a graph of waypoints joined within this many steps
-    calibrate_steps: bool = False  # critic steps -> real steps (control/step_scale.py); edge and reach in real steps
-    replan_every: int = 8  # environment steps between replanning calls (a dense plan spans H - 1 = 31)
-    avoid_jumps: bool = False  # stay out of the data's teleporters whose exits vary (data/jumps, control/hazards)
-    travel_bound: bool = False  # no waypoint distance shorter than its xy at the data's fast step (control/waypoints)
-    line_of_sight: bool = False  # the coarse level's target in sight through the data's support (control/sight)
+    replan_every: int = 8  # environment steps between decisions (a dense plan spans H - 1 = 31)
+    action_gain: float = 1.0  # executed action = clip(gain * planned action) (planners/closed_loop.py says why)
+
+
+@dataclasses.dataclass(frozen=True)
+class RoutingConfig:
+    """Routing far goals through dataset states (planners/routing/); all off by default, as in the paper."""
+
+    waypoints: int = 0  # W dataset states the coarse level may be routed through (0: no routing)
+    draw: Draw = Draw.RANDOM  # how the W states are drawn (planners/routing/nodes.py)
+    reach: int = 0  # steps beyond which the coarse level goes to a waypoint (0: the largest stride's span)
+    edge: int = 0  # > 0: distances to the goal along a graph of waypoints joined within this many steps
+    calibrate_steps: bool = False  # critic steps -> real steps (routing/step_scale.py); edge and reach in real steps
+    avoid_jumps: bool = False  # stay out of the data's teleporters whose exits vary (routing/hazards.py)
     jump_margin: float = 0.5  # position units kept clear around such a teleporter's disc (maze cells are 4 wide)
-    action_gain: float = 1.0  # executed action = clip(gain * planned action) (control/closed_loop.py says why)
-    gain_route_fraction: float = 0.0  # > 0: the gain only while the route to the goal > this fraction of steps left
-    action_smooth: int = 1  # executed action k = mean of the planned actions k - w//2 .. k + w//2 (1: as planned)
+    line_of_sight: bool = False  # targets and graph hops in sight through the data's support (routing/sight.py)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,6 +130,7 @@ class Config:
     train: TrainConfig = TrainConfig()
     critic: CriticConfig = CriticConfig()
     planner: PlannerConfig = PlannerConfig()
+    routing: RoutingConfig = RoutingConfig()
     eval: EvalConfig = EvalConfig()
 
     def to_dict(self):
@@ -117,19 +138,16 @@ class Config:
 
 
 NAMED = ('paper', 'cpu', 'tiny')
-
-
-CHOICES = {
-    'planner.coarse_value': ('hops', 'subgoal'),
-    'planner.dense_value': ('hops', 'progress'),
-    'planner.endpoint': ('chain', 'jump'),
-    'planner.waypoint_draw': ('random', 'cover'),
-}
+PLANNING = ('planner', 'routing')  # the sections a trained run may override at eval and plan time
 
 
 def _coerce(current, value, key):
-    if key in CHOICES and value not in CHOICES[key]:
-        raise UserError(f'{key} is one of {", ".join(CHOICES[key])}, got {value!r}')
+    if isinstance(current, enum.Enum):
+        try:
+            return type(current)(value)
+        except ValueError as e:
+            choices = ', '.join(m.value for m in type(current))
+            raise UserError(f'{key} is one of {choices}, got {value!r}') from e
     if isinstance(current, bool):
         if isinstance(value, str):
             if value.lower() in ('1', 'true', 'yes'):
@@ -162,39 +180,64 @@ def apply_overrides(config, overrides):
     return dataclasses.replace(config, **sections)
 
 
-def load(name, overrides=None):
-    """A named config with `overrides` ('section.field' -> value) applied."""
+def presets(name, dataset):
+    """The overrides that config `name` applies to `dataset` (its "presets": pattern -> overrides, in order)."""
+    data = _read(name)
+    out = {}
+    for pattern, values in data.get('presets', {}).items():
+        if fnmatch.fnmatch(dataset, pattern):
+            out.update(values)
+    return out
+
+
+def _read(name):
     if name not in NAMED:
         raise UserError(f'unknown config {name!r}. Named configs: {", ".join(NAMED)}')
-    data = json.loads(resources.files(__package__).joinpath(f'{name}.json').read_text())
-    flat = {k: v for k, v in data.items() if not k.startswith('_')}
+    return json.loads(resources.files(__package__).joinpath(f'{name}.json').read_text())
+
+
+def load(name, overrides=None, dataset=None):
+    """A named config, with its presets for `dataset` (when given), then `overrides` ('section.field' -> value)."""
+    flat = {k: v for k, v in _read(name).items() if not k.startswith('_') and k != 'presets'}
     config = apply_overrides(Config(name=name), flat)
+    if dataset is not None:
+        config = apply_overrides(config, presets(name, dataset))
     return apply_overrides(config, overrides or {})
 
 
-def planner_of(run_config, overrides=None):
-    """The planner a trained run plans with: the current planner of its named config (the `cpu` planner of
-    today, not of the day it trained: planner settings do not change training), else the run's own, with
-    `overrides` ('planner.KEY' -> value) applied. Other keys are refused: training settings are fixed by
-    the checkpoint."""
-    fixed = sorted(k for k in overrides or {} if not k.startswith('planner.'))
+def planning_of(run_config, overrides=None):
+    """The run's saved config with planning overrides applied: what a trained run plans with. Only planner.* and
+    routing.* keys are accepted; training settings are fixed by the checkpoint."""
+    fixed = sorted(k for k in overrides or {} if k.partition('.')[0] not in PLANNING)
     if fixed:
         raise UserError(
-            f'only planner.* overrides apply to a trained run, not {", ".join(fixed)}: training settings are '
-            'fixed by the checkpoint (retrain with `mcplanner train --set ...` to change them)'
+            f'only planner.* and routing.* overrides apply to a trained run, not {", ".join(fixed)}: training '
+            'settings are fixed by the checkpoint (retrain with `mcplanner train --set ...` to change them)'
         )
-    if run_config.name in NAMED:
-        return load(run_config.name, overrides).planner
-    return apply_overrides(run_config, overrides or {}).planner
+    return apply_overrides(run_config, overrides or {})
+
+
+# Run folders whose config predates the routing section hold its keys under planner.*.
+ROUTING_KEYS = {
+    'planner.waypoints': 'routing.waypoints',
+    'planner.waypoint_draw': 'routing.draw',
+    'planner.waypoint_reach': 'routing.reach',
+    'planner.waypoint_edge': 'routing.edge',
+    'planner.calibrate_steps': 'routing.calibrate_steps',
+    'planner.avoid_jumps': 'routing.avoid_jumps',
+    'planner.jump_margin': 'routing.jump_margin',
+    'planner.line_of_sight': 'routing.line_of_sight',
+}
 
 
 def from_dict(d):
-    """Rebuilds a Config saved with `to_dict` (checkpoints, run folders). Keys that this version no longer has
-    (saved by an older one) are dropped; every current key not in `d` keeps its default."""
+    """Rebuilds a Config saved with `to_dict` (checkpoints, run folders). Keys this version does not have are
+    dropped; every current key not in `d` keeps its default."""
     known = {
         f'{f.name}.{g.name}' for f in dataclasses.fields(Config) if f.name != 'name' for g in dataclasses.fields(f.type)
     }
     flat = {f'{s}.{k}': v for s, sec in d.items() if isinstance(sec, dict) for k, v in sec.items()}
+    flat = {ROUTING_KEYS.get(k, k): v for k, v in flat.items()}
     return apply_overrides(Config(name=d.get('name', 'paper')), {k: v for k, v in flat.items() if k in known})
 
 

@@ -3,13 +3,6 @@
 A window at stride k starting at index i holds states s_i, s_{i+k}, ..., s_{i+(H-1)k} and, per keyframe, the mean
 action over the k steps that follow it (for k = 1, the executed action). Its start is s_i, its goal the window's
 last state (hindsight relabelling). All sampling is vectorized: one numpy gather per batch.
-
-Arrival windows (`arrive_prob` > 0, not in the paper): a share of the windows stops at a random keyframe j and
-holds there (states j.. = s_j, actions j.. = 0), so that a goal nearer than the window's span is in the data:
-navigate data has almost no 31-step window that covers less than a cell (the expert gets a new goal on
-arrival). Holding by zero actions is exact in PointMaze, where one step moves 0.2 a. Measured on
-medium-navigate, it changed short-range success little (docs/RESULTS.md, "the last mile"); scoring the dense
-plan by progress (planner.dense_value) is what fixed it. Off in both configs.
 """
 
 import dataclasses
@@ -70,26 +63,13 @@ class WindowSampler:
         valid = self._valid_starts[self.strides.index(int(stride))]
         return self.windows(valid[rng.integers(len(valid), size=batch_size)], np.full(batch_size, int(stride)))
 
-    def sample(self, rng, batch_size, arrive_prob=0.0):
+    def sample(self, rng, batch_size):
         which = rng.integers(len(self.strides), size=batch_size)
         starts = np.empty(batch_size, np.int64)
         for w, valid in enumerate(self._valid_starts):  # a loop over strides (a handful), not samples
             mask = which == w
             starts[mask] = valid[rng.integers(len(valid), size=int(mask.sum()))]
-        batch = self.windows(starts, np.asarray(self.strides)[which])
-        return self.arrive(batch, rng, arrive_prob) if arrive_prob > 0 else batch
-
-    def arrive(self, batch, rng, prob):
-        """A share `prob` of the windows arrive at keyframe j ~ U{1..H-2} and hold: states j.. = s_j, actions
-        j.. = the zero action; their goal becomes s_j."""
-        b, h = batch.states.shape[:2]
-        j = np.where(rng.random(b) < prob, rng.integers(1, h - 1, size=b), h)  # h: the window is left as it is
-        after = np.arange(h)[None, :] >= j[:, None]  # [B, H]
-        held = batch.states[np.arange(b), np.minimum(j, h - 1)]  # [B, obs]
-        states = np.where(after[..., None], held[:, None, :], batch.states)
-        zero = self.normalizer.norm_act(np.zeros(self.act.shape[1], np.float32))
-        actions = np.where(after[..., None], zero, batch.actions).astype(np.float32)
-        return WindowBatch(states, actions, states[:, 0], states[:, -1], batch.stride)
+        return self.windows(starts, np.asarray(self.strides)[which])
 
 
 @dataclasses.dataclass

@@ -7,11 +7,9 @@ import gymnasium
 import jax
 import numpy as np
 
-from mcplanner import configs
-from mcplanner.control.closed_loop import run_episodes
-from mcplanner.data import jumps, step_pairs, support, waypoints
 from mcplanner.data.registry import get_spec
-from mcplanner.planners.mcplanner import planner_model
+from mcplanner.planners.closed_loop import run_episodes
+from mcplanner.planners.planner import make_planner
 
 
 def percent(x):
@@ -29,73 +27,45 @@ def make_eval_env(dataset):
     return gymnasium.make(spec.env_name)
 
 
-def routing_data(trained, pc):
-    """The run's per-dataset files that the planner `pc` uses (waypoints, step pairs, jumps, occupancy grid),
-    made and saved beside the run on first use (from the training file it was trained on); keyword arguments of
-    control/closed_loop.prepare_routing."""
-    where = trained.dataset_dir
-    points = (
-        waypoints.ensure(trained.workdir, trained.dataset, pc.waypoints, where, method=pc.waypoint_draw)
-        if pc.waypoints > 0
-        else None
-    )
-    return dict(
-        waypoints=points,
-        step_pairs=step_pairs.ensure(trained.workdir, trained.dataset, where)
-        if points is not None and pc.calibrate_steps
-        else None,
-        jumps=jumps.ensure(trained.workdir, trained.dataset, where) if pc.avoid_jumps or pc.travel_bound else None,
-        support=support.ensure(trained.workdir, trained.dataset, where)
-        if points is not None and pc.line_of_sight
-        else None,
-    )
-
-
-def run_planned_episodes(trained, envs, resets, pc, seed, max_steps, show_progress=True):
-    """The planner `pc` in closed loop on `envs` (reset with `resets`), with the run's routing data
-    (routing_data); closes the envs and returns the EpisodeLog."""
+def run_planned_episodes(planner, trained, envs, resets, seed, max_steps, show_progress=True):
+    """`planner` in closed loop on `envs` (reset with `resets`); closes the envs and returns the EpisodeLog."""
     np.random.seed(seed)  # the maze env draws its start/goal noise from numpy's global RNG
-    log = run_episodes(
-        envs,
-        resets,
-        trained,
-        planner_model(trained),
-        pc,
-        tuple(trained.strides),
-        jax.random.PRNGKey(seed),
-        max_steps,
-        show_progress,
-        **routing_data(trained, pc),
-    )
+    log = run_episodes(envs, resets, planner, trained.normalizer, jax.random.PRNGKey(seed), max_steps, show_progress)
     for env in envs:
         env.close()
     return log
 
 
-def evaluate(trained, tasks, episodes_per_task, seed, planner_config=None, show_progress=True):
-    """Returns per-task success rates (%) and the raw episode log of one evaluation seed."""
-    pc = planner_config or configs.planner_of(trained.config)
-    spec = get_spec(trained.dataset)
+def protocol_episodes(dataset, tasks, episodes_per_task, seed):
+    """(envs, reset kwargs, task of each) of OGBench's protocol: every episode of every task, one env each."""
     envs, resets, task_of = [], [], []
     for task in tasks:
         for ep in range(episodes_per_task):
-            envs.append(make_eval_env(trained.dataset))
+            envs.append(make_eval_env(dataset))
             resets.append(dict(seed=seed * 100_000 + task * 1000 + ep, options=dict(task_id=int(task))))
             task_of.append(task)
-    t0 = time.time()
-    log = run_planned_episodes(trained, envs, resets, pc, seed, spec.eval_max_steps, show_progress)
-    task_of = np.asarray(task_of)
-    per_task = {f'task{t}': percent(100.0 * log.success[task_of == t].mean()) for t in tasks}
-    return (
-        {
-            'per_task_success': per_task,
-            'overall_success': percent(np.mean(list(per_task.values()))),
-            'episodes': len(envs),
-            'eval_minutes': (time.time() - t0) / 60,
-            'planner_calls': log.planner_calls,
-            'plan_seconds': log.plan_seconds,
-            'mean_length': float(log.length.mean()),
-        },
-        log,
-        task_of,
+    return envs, resets, np.asarray(task_of)
+
+
+def evaluate(trained, tasks, episodes_per_task, seed, config=None, show_progress=True):
+    """Per-task success rates (%) and the raw episode log of one evaluation seed, planned with `config` (a
+    Config; default: the run's own)."""
+    t0 = time.time()  # the minutes include building the routing layer
+    planner = make_planner(trained, config)
+    envs, resets, task_of = protocol_episodes(trained.dataset, tasks, episodes_per_task, seed)
+    log = run_planned_episodes(
+        planner, trained, envs, resets, seed, get_spec(trained.dataset).eval_max_steps, show_progress
     )
+    per_task = {f'task{t}': percent(100.0 * log.success[task_of == t].mean()) for t in tasks}
+    result = {
+        'per_task_success': per_task,
+        'overall_success': percent(np.mean(list(per_task.values()))),
+        'episodes': len(envs),
+        'eval_minutes': (time.time() - t0) / 60,
+        'planner_calls': log.planner_calls,
+        'plan_seconds': log.plan_seconds,
+        'mean_length': float(log.length.mean()),
+        'episode_success': [bool(x) for x in log.success],
+        'episode_length': [int(x) for x in log.length],
+    }
+    return result, log, task_of

@@ -1,26 +1,27 @@
 """Evaluate one or more trained runs (training seeds) and write results.json, table.md and PNG plots."""
 
+import dataclasses
 import glob
 import os
 
 import numpy as np
 
-from mcplanner import configs, hardware
+from mcplanner import configs, hardware, run_folder
 from mcplanner.data.maze_geometry import MazeGeometry
+from mcplanner.errors import UserError
 from mcplanner.evaluation.plots import plot_episodes, plot_plan, plot_success_bars
 from mcplanner.evaluation.protocol import evaluate, make_eval_env, percent
 from mcplanner.evaluation.reference import PUBLISHED
 from mcplanner.evaluation.tables import results_table
 from mcplanner.storage import read_json, write_json, write_text
 from mcplanner.training.components import load_trained
-from mcplanner.training.loop import CLOCK
 
 
 def train_minutes(workdir):
     """Wall minutes of all training calls of a run: GCTM (with any critic phase) and `--critic-only` calls. The
     GCTM's come from RUN/train_clock.json (up to the latest checkpoint, killed calls included) where the run has
     one, else from the calls' summaries (a killed call wrote none)."""
-    clock = read_json(os.path.join(workdir, CLOCK))
+    clock = read_json(run_folder.path(workdir, run_folder.CLOCK))
     if clock is not None:
         total = clock['minutes']
     else:
@@ -31,14 +32,22 @@ def train_minutes(workdir):
 
 
 def evaluate_runs(
-    workdirs, out_dir, tasks, episodes_per_task, eval_seed=0, planner_config=None, command=None, show_progress=True
+    workdirs, out_dir, tasks, episodes_per_task, eval_seed=0, overrides=None, command=None, show_progress=True
 ):
-    runs = []
-    plots_made = []
+    """Evaluates each run (a training seed) under the protocol with its own planner and routing plus `overrides`
+    ('planner.KEY' / 'routing.KEY' -> value); writes results.json, table.md and plots under `out_dir`."""
+    runs, plots_made, planning = [], [], None
     for w_idx, workdir in enumerate(workdirs):
         trained = load_trained(workdir)
-        pc = planner_config or configs.planner_of(trained.config)
-        result, log, task_of = evaluate(trained, tasks, episodes_per_task, eval_seed, pc, show_progress)
+        config = configs.planning_of(trained.config, overrides)
+        this = {**dataclasses.asdict(config.planner), 'routing': dataclasses.asdict(config.routing)}
+        if planning is not None and this != planning:
+            raise UserError(
+                f'{workdir} plans with other planner or routing settings than {workdirs[0]}; evaluate them '
+                'separately, or make them equal with --set'
+            )
+        planning = this
+        result, log, task_of = evaluate(trained, tasks, episodes_per_task, eval_seed, config, show_progress)
         result['workdir'] = workdir
         result['train_seed'] = trained.config.train.seed
         result['train_minutes'] = train_minutes(workdir)
@@ -75,7 +84,7 @@ def evaluate_runs(
                     title=f'{trained.dataset} task {task}',
                 )
                 plots_made.append(path)
-    summary = summarize(runs, trained.dataset, trained.config.name, pc.__dict__, eval_seed, episodes_per_task, command)
+    summary = summarize(runs, trained.dataset, trained.config.name, planning, eval_seed, episodes_per_task, command)
     write_summary(out_dir, summary)
     summary['plots'] = plots_made
     return summary

@@ -79,36 +79,13 @@ def train_expert(
     sac = SAC(obs_dim, act_dim, config.sac)
     mngr = _manager(workdir)
     buffer = ReplayBuffer(min(config.buffer_size, config.steps), obs_dim, act_dim)
-    state = sac.init(config.seed)
-    step = 0
-    if mngr.latest_step() is not None:
-        if not resume:
-            raise UserError(f'{workdir} already holds an expert; pass --resume to continue or choose another --workdir')
-        step = int(mngr.latest_step())
-        saved_record, _ = checkpoint.restore_record(mngr, step)
-        filled = int(saved_record['buffer_size'])
-        if filled > buffer.capacity:
-            raise UserError(f'--resume: the saved buffer holds {filled} transitions, more than --steps {config.steps}')
-        like = {'agent': state, 'buffer': buffer.state(filled)}
-        abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, like)
-        out = mngr.restore(step, args=ocp.args.Composite(saved=ocp.args.StandardRestore(abstract)))
-        state = out['saved']['agent']
-        buffer.load(jax.tree.map(np.asarray, out['saved']['buffer']))
+    state, step = _restore(mngr, sac.init(config.seed), buffer, config, resume, workdir)
     os.makedirs(workdir, exist_ok=True)
     record = _record(config, obs_dim, act_dim, env_id)
     write_json(os.path.join(workdir, 'config.json'), record)
     csv_path = os.path.join(workdir, 'episodes.csv')
     prior_minutes = minutes_until(csv_path, step) if step else 0.0
     logger = MetricsLogger(csv_path, resume_step=step if resume else None)
-
-    def save(at):
-        args = ocp.args.Composite(
-            saved=ocp.args.StandardSave({'agent': state, 'buffer': buffer.state(buffer.size)}),
-            agent=ocp.args.StandardSave(state),
-            record=ocp.args.JsonSave({**record, 'buffer_size': buffer.size}),
-        )
-        mngr.save(int(at), args=args, force=True)
-        mngr.wait_until_finished()
 
     np.random.seed([config.seed, step])  # the wrapper draws directions from numpy's global RNG
     obs, _ = env.reset(seed=int(np.random.default_rng([config.seed, step]).integers(2**31)))
@@ -133,17 +110,10 @@ def train_expert(
             step += 1
             obs = next_obs
             if terminated or truncated:
+                wall = prior_minutes + (time.time() - t0) / 60
                 sps = (step - step0) / max(time.time() - t0, 1e-9)
-                logger.log(
-                    step,
-                    {
-                        'wall_minutes': prior_minutes + (time.time() - t0) / 60,
-                        'episode_return': ep_return,
-                        'episode_length': ep_len,
-                        'steps_per_s': sps,
-                        **{k: float(v) for k, v in last_metrics.items()},
-                    },
-                )
+                row = {'wall_minutes': wall, 'episode_return': ep_return, 'episode_length': ep_len, 'steps_per_s': sps}
+                logger.log(step, {**row, **{k: float(v) for k, v in last_metrics.items()}})
                 bar.set_postfix(ret=f'{ep_return:.1f}', len=ep_len)
                 obs, _ = env.reset()
                 ep_return, ep_len = 0.0, 0
@@ -155,10 +125,41 @@ def train_expert(
                 raise UserError(f'non-finite SAC loss at step {step}: {last_metrics}; the last good checkpoint is kept')
         bar.update(config.update_every)
         if step % config.checkpoint_every < config.update_every or step >= config.steps:
-            save(step)
+            _save(mngr, step, state, buffer, record)
     bar.close()
     env.close()
-    minutes = (time.time() - t0) / 60
+    return _summary(step, step0, (time.time() - t0) / 60, prior_minutes)
+
+
+def _restore(mngr, state, buffer, config, resume, workdir):
+    """(state, step) to start from: the fresh `state` at step 0, or, with --resume, the latest checkpoint's SAC
+    state and replay buffer (loaded into `buffer`)."""
+    if mngr.latest_step() is None:
+        return state, 0
+    if not resume:
+        raise UserError(f'{workdir} already holds an expert; pass --resume to continue or choose another --workdir')
+    step = int(mngr.latest_step())
+    saved_record, _ = checkpoint.restore_record(mngr, step)
+    filled = int(saved_record['buffer_size'])
+    if filled > buffer.capacity:
+        raise UserError(f'--resume: the saved buffer holds {filled} transitions, more than --steps {config.steps}')
+    abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, {'agent': state, 'buffer': buffer.state(filled)})
+    out = mngr.restore(step, args=ocp.args.Composite(saved=ocp.args.StandardRestore(abstract)))
+    buffer.load(jax.tree.map(np.asarray, out['saved']['buffer']))
+    return out['saved']['agent'], step
+
+
+def _save(mngr, at, state, buffer, record):
+    args = ocp.args.Composite(
+        saved=ocp.args.StandardSave({'agent': state, 'buffer': buffer.state(buffer.size)}),
+        agent=ocp.args.StandardSave(state),
+        record=ocp.args.JsonSave({**record, 'buffer_size': buffer.size}),
+    )
+    mngr.save(int(at), args=args, force=True)
+    mngr.wait_until_finished()
+
+
+def _summary(step, step0, minutes, prior_minutes):
     return {
         'steps': step,
         'steps_this_run': step - step0,

@@ -23,3 +23,9 @@ class GoalValue(nn.Module):
         for width in self.hidden:
             h = nn.gelu(nn.LayerNorm()(nn.Dense(width)(h)))
         return nn.Dense(1)(h)[..., 0]
+
+
+def steps_to_goal(value, discount):
+    """Invert V = -(1 - gamma^d) / (1 - gamma) into d, the estimated number of steps to the goal."""
+    inner = jnp.clip(1.0 + (1.0 - discount) * value, 1e-6, 1.0)
+    return jnp.log(inner) / jnp.log(discount)

@@ -8,28 +8,26 @@ For B queries (start, goal, stride) and N latent codes each:
      through G(G(x1, 1, t_{K-1}), t_{K-1}, 0), so candidates are scored with those two calls, and the whole
      hierarchy (all coarse and fine queries) is computed once, for the chosen candidate: the same plans, at a
      fraction of the cost. planner.endpoint = 'jump' scores G(x1, 1, 0) instead, one call (see final_plan).
-  4. Score s_n = ||s_T - s_goal||^2 - beta * v_n, with v_n the critic's value of the plan: by default the
-     feasibility of its consecutive keyframes (mean of V(tau_j, tau_{j+1}), about -stride where a step is
-     feasible, far lower through a wall); given `value_at` = j, the value of passing through keyframe j,
-     V(start, tau_j) + V(tau_j, goal) (minus the estimated steps of start -> tau_j -> goal), which ranks the
-     subgoal that the hierarchy will actually use. With `progress_at` = j (the dense level with
-     planner.dense_value = 'progress'), V(tau_j, goal) is added: where the executed part of the plan ends, so
-     that a candidate that moves beats one that dawdles to the same endpoint.
+  4. Score s_n = ||s_T - s_goal||^2 - beta * v_n, with v_n the critic's value of the plan: the feasibility of
+     its consecutive keyframes (mean of V(tau_j, tau_{j+1}), about -stride where a step is feasible, far lower
+     through a wall). With `progress_at` = j (the dense level with planner.dense_value = 'progress'),
+     V(tau_j, goal) is added: where the executed part of the plan ends, so that a candidate that moves beats
+     one that dawdles to the same endpoint. With routing.avoid_jumps, a plan entering a teleporter gamble scores
+     routing/hazards.PENALTY worse.
   5. The top m are refined by r gradient steps on eps through G (jax.grad of the terminal error), rescored
      (a refined candidate is kept where it scores better than its original), and the best of all N is returned.
 Everything here works in normalized coordinates.
 """
 
-import dataclasses
 import functools
 
 import flax
 import jax
 import jax.numpy as jnp
 
-from mcplanner.control import hazards as hazard_lib
 from mcplanner.gctm.model import condition
 from mcplanner.gctm.prior import linear_prior
+from mcplanner.planners.routing import hazards
 
 
 @flax.struct.dataclass
@@ -42,18 +40,6 @@ class Plan:
     value: jnp.ndarray  # [B] the critic term v_n
     candidate_scores: jnp.ndarray  # [B, N] scores of all candidates after refinement
     eps: jnp.ndarray  # [B, H, D] the chosen candidate's latent (after refinement), for warm starts
-
-
-@dataclasses.dataclass(frozen=True)
-class PlannerModel:
-    """The parts of a trained run that planning needs (hashable statics + param pytrees passed separately)."""
-
-    gctm: object
-    critic_net: object | None
-    obs_dim: int
-    act_dim: int
-    horizon: int
-    discount: float
 
 
 def _fine_times(coarse, per_interval):
@@ -104,14 +90,6 @@ def critic_feasibility(pm, critic_params, states):
     return pm.critic_net.apply(critic_params, a, b).reshape(states.shape[0], -1).mean(-1)
 
 
-def critic_via_keyframe(pm, critic_params, states, start, goal, index):
-    """V(start, tau_j) + V(tau_j, goal) for keyframe j = index [M] of plans [M, H, obs] (0 without a critic)."""
-    if pm.critic_net is None:
-        return jnp.zeros(states.shape[0])
-    key = states[jnp.arange(states.shape[0]), index]
-    return pm.critic_net.apply(critic_params, start, key) + pm.critic_net.apply(critic_params, key, goal)
-
-
 def critic_progress(pm, critic_params, states, goal, index):
     """V(tau_j, goal) for the static keyframe j = index of plans [M, H, obs] (0 without a critic)."""
     if pm.critic_net is None:
@@ -119,103 +97,91 @@ def critic_progress(pm, critic_params, states, goal, index):
     return pm.critic_net.apply(critic_params, states[:, index], goal)
 
 
-def _score(pm, critic_params, plans, start, goal, beta, value_at, progress_at=0, discs=None):
+def score_plans(planner, plans, goal, progress_at=0):
+    """Alg. 2 line 18 for plans [M, H, D] toward goals [M, obs]: (score, terminal error, critic value), each [M]."""
+    pm = planner.model
     states = plans[..., : pm.obs_dim]
     err = jnp.sum((states[:, -1] - goal) ** 2, axis=-1)
-    if value_at is None:
-        value = critic_feasibility(pm, critic_params, states)
-    else:
-        value = critic_via_keyframe(pm, critic_params, states, start, goal, value_at)
+    value = critic_feasibility(pm, planner.critic_params, states)
     if progress_at > 0:
-        value = value + critic_progress(pm, critic_params, states, goal, progress_at)
-    score = err - beta * value
-    if discs is not None:  # planner.avoid_jumps: a plan into a gamble loses to every plan that stays out
-        score = score + hazard_lib.PENALTY * hazard_lib.entered(states, discs)
+        value = value + critic_progress(pm, planner.critic_params, states, goal, progress_at)
+    score = err - planner.config.beta * value
+    if planner.routing.discs is not None:  # routing.avoid_jumps: a plan into a gamble loses to every plan outside
+        score = score + hazards.PENALTY * hazards.entered(states, planner.routing.discs)
     return score, err, value
 
 
-@functools.partial(jax.jit, static_argnames=('pm', 'pc', 'sigma', 'with_hierarchy', 'progress_at'))
-def plan(
-    pm,
-    params,
-    critic_params,
-    start,
-    goal,
-    stride,
-    rng,
-    *,
-    pc,
-    sigma,
-    with_hierarchy=True,
-    value_at=None,
-    warm=None,
-    progress_at=0,
-    discs=None,
-):
-    """Batched planning: start, goal [B, obs] (normalized), stride [B] int -> Plan. `pc`: PlannerConfig.
-    Without `with_hierarchy`, coarse_states are left as zeros (the dense level of control needs no pictures).
-    `value_at` [B] int: score the critic's value through that keyframe instead of the hops' feasibility.
-    `progress_at` j > 0 (static): add V(tau_j, goal), the value where the executed part of the plan ends.
-    `warm` [B, H, D]: a latent that replaces candidate 0 (the previous decision's, so that replanning can keep
-    a plan that still scores best instead of redrawing it). `discs` (control/hazards.py): plans that enter one
-    score hazards.PENALTY worse."""
-    b, n = start.shape[0], pc.num_candidates
-    d = pm.obs_dim + pm.act_dim
+def _candidates(planner, base, cond, goal, eps, progress_at):
+    """Plans [B, n, H, D] of latents eps [B, n, H, D] and their (score, error, value), each [B, n]."""
+    b, n = eps.shape[:2]
+    pm, pc = planner.model, planner.config
     coarse = jnp.asarray(pc.coarse_times, jnp.float32)
+    flat = jnp.repeat(base, n, axis=0) + eps.reshape(b * n, *eps.shape[2:])
+    plans = final_plan(pm, planner.params, flat, jnp.repeat(cond, n, axis=0), coarse, pc.endpoint)
+    scored = score_plans(planner, plans, jnp.repeat(goal, n, axis=0), progress_at)
+    return plans.reshape(b, n, *plans.shape[1:]), tuple(a.reshape(b, n) for a in scored)
+
+
+def _refine(planner, base, cond, goal, eps_top):
+    """Alg. 2 lines 21-24: r gradient steps on the top-m latents [B, m, H, D] on the terminal error, through G."""
+    b, m = eps_top.shape[:2]
+    pm, pc = planner.model, planner.config
+    coarse = jnp.asarray(pc.coarse_times, jnp.float32)
+    base_m, cond_m, goal_m = (jnp.repeat(a, m, axis=0) for a in (base, cond, goal))
+
+    def terminal_error(e):  # ||s_T(tau(eps)) - s_goal||^2
+        p = final_plan(pm, planner.params, base_m + e.reshape(b * m, *e.shape[2:]), cond_m, coarse, pc.endpoint)
+        return jnp.sum((p[:, -1, : pm.obs_dim] - goal_m) ** 2)
+
+    for _ in range(pc.refine_steps):
+        eps_top = eps_top - pc.refine_lr * jax.grad(terminal_error)(eps_top)
+    return eps_top
+
+
+def _keep_better(top, better, full, part):
+    """full [B, N, ...] with rows `top` [B, m] replaced by part [B, m, ...] where `better` [B, m]."""
+    rows = jnp.arange(full.shape[0])[:, None]
+    old = full[rows, top]
+    mask = better.reshape(better.shape + (1,) * (old.ndim - 2))
+    return full.at[rows, top].set(jnp.where(mask, part, old))
+
+
+@functools.partial(jax.jit, static_argnames=('with_hierarchy', 'progress_at'))
+def plan(planner, start, goal, stride, rng, *, warm=None, progress_at=0, with_hierarchy=True):
+    """Alg. 2, batched: start, goal [B, obs] (normalized), stride [B] int -> Plan.
+    `warm` [B, H, D]: a latent that replaces candidate 0 (the previous decision's, so that replanning can keep
+    a plan that still scores best instead of redrawing it). `progress_at` j > 0: add V(tau_j, goal), the value
+    where the executed part of the plan ends. Without `with_hierarchy`, coarse_states are zeros (the dense
+    level needs no pictures)."""
+    pm, pc = planner.model, planner.config
+    b, n, d = start.shape[0], pc.num_candidates, pm.obs_dim + pm.act_dim
     base = linear_prior(start, goal, pm.horizon, pm.act_dim)  # [B, H, D]
     cond = condition(start, goal, stride)
-    eps = sigma * jax.random.normal(rng, (b, n, pm.horizon, d))
+    eps = planner.sigma * jax.random.normal(rng, (b, n, pm.horizon, d))
     if warm is not None:
         eps = eps.at[:, 0].set(warm)
-    base_n = jnp.repeat(base, n, axis=0)
-    cond_n = jnp.repeat(cond, n, axis=0)
-    goal_n, start_n = jnp.repeat(goal, n, axis=0), jnp.repeat(start, n, axis=0)
-    at_n = None if value_at is None else jnp.repeat(value_at, n, axis=0)
-    plans = final_plan(pm, params, base_n + eps.reshape(b * n, pm.horizon, d), cond_n, coarse, pc.endpoint)
-    score, err, value = (
-        a.reshape(b, n) for a in _score(pm, critic_params, plans, start_n, goal_n, pc.beta, at_n, progress_at, discs)
-    )
-    plans = plans.reshape(b, n, pm.horizon, d)
+    plans, (score, err, value) = _candidates(planner, base, cond, goal, eps, progress_at)
 
     m = min(pc.top_m, n)
     if pc.refine_steps > 0 and m > 0:
         _, top = jax.lax.top_k(-score, m)  # [B, m]
-        eps_top = jnp.take_along_axis(eps, top[:, :, None, None], axis=1)
-        base_m, cond_m = jnp.repeat(base, m, axis=0), jnp.repeat(cond, m, axis=0)
-        goal_m, start_m = jnp.repeat(goal, m, axis=0), jnp.repeat(start, m, axis=0)
-        at_m = None if value_at is None else jnp.repeat(value_at, m, axis=0)
-
-        def terminal_error(e):  # Alg. 2 line 23: ||s_T(tau(eps)) - s_goal||^2, through G
-            p = final_plan(pm, params, base_m + e.reshape(b * m, *e.shape[2:]), cond_m, coarse, pc.endpoint)
-            return jnp.sum((p[:, -1, : pm.obs_dim] - goal_m) ** 2)
-
-        for _ in range(pc.refine_steps):
-            eps_top = eps_top - pc.refine_lr * jax.grad(terminal_error)(eps_top)
-        ref_plans = final_plan(pm, params, base_m + eps_top.reshape(b * m, pm.horizon, d), cond_m, coarse, pc.endpoint)
-        r_score, r_err, r_value = (
-            a.reshape(b, m)
-            for a in _score(pm, critic_params, ref_plans, start_m, goal_m, pc.beta, at_m, progress_at, discs)
-        )
+        eps_top = _refine(planner, base, cond, goal, jnp.take_along_axis(eps, top[:, :, None, None], axis=1))
+        r_plans, (r_score, r_err, r_value) = _candidates(planner, base, cond, goal, eps_top, progress_at)
         # A refined candidate replaces its original only where it scores better: a too-large step never hurts.
         better = r_score < jnp.take_along_axis(score, top, axis=1)  # [B, m]
-        rows = jnp.arange(b)[:, None]
+        keep = functools.partial(_keep_better, top, better)
+        plans, eps, score, err, value = map(
+            keep, (plans, eps, score, err, value), (r_plans, eps_top, r_score, r_err, r_value)
+        )
 
-        def put(full, part):
-            old = full[rows, top]
-            mask = better.reshape(better.shape + (1,) * (old.ndim - 2))
-            return full.at[rows, top].set(jnp.where(mask, part, old))
-
-        plans = put(plans, ref_plans.reshape(b, m, pm.horizon, d))
-        eps = put(eps, eps_top)
-        score, err, value = put(score, r_score), put(err, r_err), put(value, r_value)
-
-    best = jnp.argmin(score, axis=1)  # [B]
     rows = jnp.arange(b)
+    best = jnp.argmin(score, axis=1)  # [B]
     chosen = plans[rows, best]
     if with_hierarchy:
-        _, coarse_x = synthesize(pm, params, base + eps[rows, best], cond, coarse, pc.fine_per_interval)
+        coarse = jnp.asarray(pc.coarse_times, jnp.float32)
+        _, coarse_x = synthesize(pm, planner.params, base + eps[rows, best], cond, coarse, pc.fine_per_interval)
     else:
-        coarse_x = jnp.zeros((b, coarse.shape[0], pm.horizon, d))
+        coarse_x = jnp.zeros((b, len(pc.coarse_times), pm.horizon, d))
     return Plan(
         states=chosen[..., : pm.obs_dim],
         actions=chosen[..., pm.obs_dim :],
@@ -225,16 +191,4 @@ def plan(
         value=value[rows, best],
         candidate_scores=score,
         eps=eps[rows, best],
-    )
-
-
-def planner_model(trained):
-    """PlannerModel of a TrainedModel (mcplanner.training.components.load_trained)."""
-    return PlannerModel(
-        gctm=trained.gctm,
-        critic_net=trained.critic_net,
-        obs_dim=trained.obs_dim,
-        act_dim=trained.act_dim,
-        horizon=trained.config.model.horizon,
-        discount=trained.config.critic.discount,
     )

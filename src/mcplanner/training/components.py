@@ -6,7 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mcplanner import configs
+from mcplanner import configs, run_folder
 from mcplanner.data.normalizer import Normalizer
 from mcplanner.gctm.model import make_gctm
 from mcplanner.gctm.prior import linear_prior
@@ -65,7 +65,7 @@ class TrainedModel:
 
 
 def load_trained(workdir, step=None):
-    mngr = checkpoint.manager(f'{workdir}/checkpoints', read_only=True)
+    mngr = checkpoint.manager(run_folder.path(workdir, run_folder.CHECKPOINTS), read_only=True)
     if mngr.latest_step() is None:
         from mcplanner.errors import UserError
 

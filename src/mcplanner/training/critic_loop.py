@@ -1,7 +1,7 @@
 """The critic's own training phase: `critic.steps` expectile updates at `critic.batch_size`, in jitted scans.
 
 Trained beside the GCTM at the GCTM's batch (64), the critic sees too few goals to learn the walls: after 12k
-updates it ranked goals no better than the straight-line distance (docs/RESULTS.md). An MLP update at batch 1024
+updates it ranked goals no better than the straight-line distance (docs/DESIGN.md). An MLP update at batch 1024
 costs a few ms, so its own phase buys 16x the data per step for a fraction of the GCTM's time. It lives in its
 own checkpoint folder, RUN/critic, so it can be (re)trained for an existing run (`mcplanner train --critic-only`).
 Resuming is exact: every chunk's batches are a pure function of (seed, step).
@@ -15,6 +15,7 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
+from mcplanner import run_folder
 from mcplanner.data.normalizer import Normalizer
 from mcplanner.data.sampler import GoalSampler
 from mcplanner.errors import UserError
@@ -25,7 +26,7 @@ CHUNK = 250  # updates per jitted scan (one host round trip, one progress-bar ti
 
 
 def critic_dir(workdir):
-    return os.path.join(workdir, 'critic')
+    return run_folder.path(workdir, run_folder.CRITIC)
 
 
 def _saved_config(mngr):
@@ -73,7 +74,7 @@ def train_critic(config, observations, terminals, normalizer, workdir, show_prog
         return {'critic_steps': int(start), 'critic_minutes_this_call': 0.0}
     goals = GoalSampler(observations, terminals, normalizer, cc.discount)
     scan = _scan_fn(cc)
-    logger = MetricsLogger(os.path.join(workdir, 'critic_metrics.csv'), resume_step=start)
+    logger = MetricsLogger(run_folder.path(workdir, run_folder.CRITIC_METRICS), resume_step=start)
     t0 = time.time()
     bar = tqdm(total=cc.steps, initial=start, desc='train critic', unit='step', disable=not show_progress)
     step = start

@@ -57,9 +57,3 @@ def step(state, batch, critic_config):
     target_params = optax.incremental_update(params, state.target_params, critic_config.target_tau)
     new = state.replace(params=params, target_params=target_params, opt_state=opt_state)
     return new, {'critic/value_loss': loss, 'critic/value_mean': v.mean()}
-
-
-def steps_to_goal(value, discount):
-    """Invert V = -(1 - gamma^d) / (1 - gamma) into d, the estimated number of steps to the goal."""
-    inner = jnp.clip(1.0 + (1.0 - discount) * value, 1e-6, 1.0)
-    return jnp.log(inner) / jnp.log(discount)

@@ -1,5 +1,6 @@
 """`train(config, dataset, workdir)`: the training loop with validation, checkpoints, exact resume and NaN stops."""
 
+import dataclasses
 import math
 import os
 import time
@@ -8,8 +9,8 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
-from mcplanner import hardware
-from mcplanner.data import files, jumps, step_pairs, support, waypoints
+from mcplanner import hardware, run_folder
+from mcplanner.data import files, jumps
 from mcplanner.data.sampler import GoalSampler, WindowSampler
 from mcplanner.errors import UserError
 from mcplanner.gctm.model import make_gctm
@@ -35,7 +36,79 @@ def batch_rng(seed, step, stream):
     return np.random.default_rng([seed, step, stream])
 
 
-CLOCK = 'train_clock.json'
+@dataclasses.dataclass
+class TrainingData:
+    """The samplers of one dataset: multi-stride windows (train and validation) and the critic's goal batches."""
+
+    observations: np.ndarray
+    terminals: np.ndarray
+    windows: WindowSampler
+    val_windows: WindowSampler | None  # None: validation episodes too short for any window
+    goals: GoalSampler
+    obs_dim: int
+    act_dim: int
+
+
+def load_data(config, dataset, dataset_dir):
+    train_arrays, val_arrays = files.load_pair(dataset, dataset_dir)
+    # With train.split_at_jumps, windows end at the data's teleports as at episode ends (no change without them).
+    cut = jumps.split if config.train.split_at_jumps else (lambda obs, terminals: terminals)
+    h, strides = config.model.horizon, config.model.strides
+    obs, act, term = train_arrays['observations'], train_arrays['actions'], train_arrays['terminals']
+    windows = WindowSampler(obs, act, cut(obs, term), h, strides)
+    try:
+        v_obs, v_term = val_arrays['observations'], val_arrays['terminals']
+        val = WindowSampler(v_obs, val_arrays['actions'], cut(v_obs, v_term), h, windows.strides, windows.normalizer)
+    except ValueError:
+        val = None
+    goals = GoalSampler(obs, term, windows.normalizer, config.critic.discount)
+    return TrainingData(obs, term, windows, val, goals, obs.shape[1], act.shape[1])
+
+
+def _critic_only(config, dataset, workdir, data, show_progress):
+    if not config.critic.enabled or critic_alongside(config):
+        raise UserError('--critic-only needs critic.enabled true and critic.steps > 0 (e.g. --set critic.steps=20000)')
+    summary = train_critic(config, data.observations, data.terminals, data.windows.normalizer, workdir, show_progress)
+    summary.update(dataset=dataset, config=config.name, hardware=hardware.describe())
+    write_json(os.path.join(workdir, f'critic_summary_{summary["critic_steps"]}.json'), summary)
+    return summary
+
+
+def _start(config, dataset, workdir, data, mngr, resume):
+    """(preconditioning stats, resuming?) of a new run, or of the checkpointed run that --resume continues."""
+    if resume and mngr.latest_step() is not None:  # the saved run's stats define its model
+        saved, _ = checkpoint.restore_record(mngr)
+        if saved['dataset'] != dataset:
+            raise UserError(f'--resume: {workdir} holds a run on {saved["dataset"]}, not {dataset}')
+        return saved['stats'], True
+    if mngr.latest_step() is not None:
+        raise UserError(f'{workdir} already has checkpoints; pass --resume to continue or choose another --workdir')
+    rng = np.random.default_rng([config.train.seed, 12345])
+    return preconditioning_stats(data.windows, config.model.prior_sigma, rng), False
+
+
+def _record(config, dataset, dataset_dir, data, stats):
+    """What a checkpoint carries besides the state: enough to rebuild the model and find the data again."""
+    return {
+        'config': config.to_dict(),
+        'dataset': dataset,
+        'obs_dim': int(data.obs_dim),
+        'act_dim': int(data.act_dim),
+        'strides': data.windows.strides,
+        'normalizer': data.windows.normalizer.to_dict(),
+        'stats': stats,
+        # where the training file lives, so that planning can draw the run's routing files from it
+        'dataset_dir': os.path.abspath(dataset_dir) if dataset_dir else None,
+    }
+
+
+def _minutes_before(workdir, resuming, start_step):
+    """Training minutes of the calls before this one (RUN/train_clock.json), so that a call killed before its
+    summary still counts; None (unknown) for a run resumed without a matching clock."""
+    if not resuming:
+        return 0.0
+    clock = read_json(run_folder.path(workdir, run_folder.CLOCK))
+    return clock['minutes'] if clock and clock['step'] == start_step else None
 
 
 def train(
@@ -52,160 +125,113 @@ def train(
     """Trains MCPlanner (and its critic) on `dataset`; returns a summary dict. `stop_after` ends the run early
     after that many steps in this call (used to test resuming). `critic_only` runs the critic's own phase alone
     (into RUN/critic; for a run trained without one)."""
-    tc = config.train
     os.makedirs(workdir, exist_ok=True)
-    train_arrays, val_arrays = files.load_pair(dataset, dataset_dir)
-    # With train.split_at_jumps, windows end at the data's teleports as at episode ends (no change without them).
-    cut = jumps.split if tc.split_at_jumps else (lambda obs, terminals: terminals)
-    sampler = WindowSampler(
-        train_arrays['observations'],
-        train_arrays['actions'],
-        cut(train_arrays['observations'], train_arrays['terminals']),
-        config.model.horizon,
-        config.model.strides,
-    )
-    normalizer = sampler.normalizer
-    if waypoints.load(workdir) is None:  # drawn once per run; planning routes far goals through them
-        waypoints.save(workdir, waypoints.draw(train_arrays['observations'], waypoints.COUNT, config.train.seed))
-    if step_pairs.load(workdir) is None:  # for the critic's step calibration (control/step_scale.py)
-        step_pairs.save(
-            workdir, step_pairs.draw(train_arrays['observations'], train_arrays['terminals'], seed=config.train.seed)
-        )
-    if jumps.load(workdir) is None:  # the data's teleporters whose exits vary, for planner.avoid_jumps
-        jumps.save(workdir, *jumps.of(train_arrays['observations'], train_arrays['terminals']))
-    if support.load(workdir) is None:  # the cells the data visited, for planner.line_of_sight
-        support.save(workdir, *support.grid(train_arrays['observations']))
-    try:
-        val_sampler = WindowSampler(
-            val_arrays['observations'],
-            val_arrays['actions'],
-            cut(val_arrays['observations'], val_arrays['terminals']),
-            config.model.horizon,
-            sampler.strides,
-            normalizer,
-        )
-    except ValueError:
-        val_sampler = None  # validation episodes too short for any window: no val losses
-    goals = GoalSampler(train_arrays['observations'], train_arrays['terminals'], normalizer, config.critic.discount)
-    obs_dim, act_dim = train_arrays['observations'].shape[1], train_arrays['actions'].shape[1]
+    data = load_data(config, dataset, dataset_dir)
     if critic_only:
-        if not config.critic.enabled or critic_alongside(config):
-            raise UserError(
-                '--critic-only needs critic.enabled true and critic.steps > 0 (e.g. --set critic.steps=20000)'
-            )
-        summary = train_critic(
-            config, train_arrays['observations'], train_arrays['terminals'], normalizer, workdir, show_progress
-        )
-        summary.update(dataset=dataset, config=config.name, hardware=hardware.describe())
-        write_json(os.path.join(workdir, f'critic_summary_{summary["critic_steps"]}.json'), summary)
-        return summary
-
-    mngr = checkpoint.manager(os.path.join(workdir, 'checkpoints'), keep=tc.keep_checkpoints)
-    resuming = resume and mngr.latest_step() is not None
-    if resuming:  # the saved run's stats define its model: read them instead of estimating them again
-        saved, _ = checkpoint.restore_record(mngr)
-        if saved['dataset'] != dataset:
-            raise UserError(f'--resume: {workdir} holds a run on {saved["dataset"]}, not {dataset}')
-        stats = saved['stats']
-    elif mngr.latest_step() is not None:
-        raise UserError(f'{workdir} already has checkpoints; pass --resume to continue or choose another --workdir')
-    else:
-        stats = preconditioning_stats(sampler, config.model.prior_sigma, np.random.default_rng([tc.seed, 12345]))
+        return _critic_only(config, dataset, workdir, data, show_progress)
+    mngr = checkpoint.manager(run_folder.path(workdir, run_folder.CHECKPOINTS), keep=config.train.keep_checkpoints)
+    stats, resuming = _start(config, dataset, workdir, data, mngr, resume)
     critic_summary = {}
     if config.critic.enabled and not critic_alongside(config):
-        critic_summary = train_critic(
-            config, train_arrays['observations'], train_arrays['terminals'], normalizer, workdir, show_progress
-        )
-    record = {
-        'config': config.to_dict(),
-        'dataset': dataset,
-        'obs_dim': int(obs_dim),
-        'act_dim': int(act_dim),
-        'strides': sampler.strides,
-        'normalizer': normalizer.to_dict(),
-        'stats': stats,
-        # where the training file lives, so that planning finds it again for the run's routing files
-        'dataset_dir': os.path.abspath(dataset_dir) if dataset_dir else None,
-    }
-    gctm = make_gctm(config.model, obs_dim, obs_dim + act_dim, stats)
-    state, tx = init_state(config, gctm, obs_dim, act_dim)
+        normalizer = data.windows.normalizer
+        critic_summary = train_critic(config, data.observations, data.terminals, normalizer, workdir, show_progress)
+    gctm = make_gctm(config.model, data.obs_dim, data.obs_dim + data.act_dim, stats)
+    state, tx = init_state(config, gctm, data.obs_dim, data.act_dim)
     start_step = 0
     if resuming:
         state, _, start_step = checkpoint.restore(mngr, state, None)
-    write_json(os.path.join(workdir, 'config.json'), {**config.to_dict(), 'dataset': dataset})
-    logger = MetricsLogger(
-        os.path.join(workdir, 'metrics.csv'),
-        resume_step=start_step if resume else None,
-        tensorboard_dir=os.path.join(workdir, 'tb') if tensorboard else None,
-    )
-
-    # RUN/train_clock.json: the run's training minutes up to its latest checkpoint, so that a call killed
-    # before its summary (a session's end) still counts. Unknown (None) for a run resumed without one.
-    clock = read_json(os.path.join(workdir, CLOCK)) if resuming else None
-    minutes_before = 0.0 if not resuming else (clock['minutes'] if clock and clock['step'] == start_step else None)
-    critic_minutes = critic_summary.get('critic_minutes_this_call', 0.0)
-
-    static = dict(gctm=gctm, train_config=tc, act_dim=act_dim)
-    last_good = start_step
-    end = tc.steps if stop_after is None else min(tc.steps, start_step + stop_after)
-    t0, window_t0, window_steps = time.time(), time.time(), 0
-    metrics_sum = {}
-    bar = tqdm(
-        total=tc.steps,
-        initial=start_step,
-        desc=f'train {dataset}',
-        disable=not show_progress,
-        unit='step',
-        dynamic_ncols=True,
-    )
-    for step in range(start_step, end):
-        n = num_steps(step, tc.n0, tc.double_every, tc.n_max)
-        wb = sampler.sample(batch_rng(tc.seed, step, 0), tc.batch_size, tc.arrive_prob)
-        gb = goals.sample(batch_rng(tc.seed, step, 1), tc.batch_size)
-        state, metrics = update(state, _as_jax(wb), _as_jax(gb), tx=tx, critic_config=config.critic, n=n, **static)
-        window_steps += 1
-        for k, v in metrics.items():
-            metrics_sum[k] = metrics_sum.get(k, 0.0) + v
-        done = step + 1
-        log_now = done % tc.log_every == 0 or done == end
-        if log_now or done % tc.ckpt_every == 0:  # never checkpoint a state whose losses were not checked
-            host = {k: float(v) / window_steps for k, v in jax.device_get(metrics_sum).items()}
-            if not all(math.isfinite(v) for v in host.values()):
-                bad = sorted(k for k, v in host.items() if not math.isfinite(v))
-                raise NonFiniteLoss(
-                    f'non-finite {", ".join(bad)} between steps {done - window_steps} and {done}; stopped. '
-                    f'The last good checkpoint (step {last_good}) is kept in {workdir}/checkpoints; lower '
-                    f'train.lr_base or check the data, then rerun with --resume.'
-                )
-        if log_now:
-            elapsed = time.time() - window_t0
-            host['time/steps_per_s'] = window_steps / max(elapsed, 1e-9)
-            host['train/lr'] = tc.lr_base / (128.0 / tc.batch_size)
-            host['train/grid_n'] = n
-            if val_sampler is not None and (done % tc.val_every == 0 or done == end):
-                vb = val_sampler.sample(np.random.default_rng([tc.seed, 999]), tc.batch_size)
-                val = validation_losses(state, _as_jax(vb), jax.random.PRNGKey(999), n=n, **static)
-                host.update({k: float(v) for k, v in val.items()})
-            logger.log(done, host)
-            bar.set_postfix(loss=f'{host["train/loss"]:.4f}', sps=f'{host["time/steps_per_s"]:.1f}')
-            metrics_sum, window_t0, window_steps = {}, time.time(), 0
-        if done % tc.ckpt_every == 0 or done == end:
-            checkpoint.save(mngr, done, state, record)
-            last_good = done
-            if minutes_before is not None:
-                minutes = minutes_before + critic_minutes + (time.time() - t0) / 60
-                write_json(os.path.join(workdir, CLOCK), {'step': done, 'minutes': round(minutes, 3)})
-        bar.update(1)
-    bar.close()
-    minutes = (time.time() - t0) / 60
+    end = config.train.steps if stop_after is None else min(config.train.steps, start_step + stop_after)
+    done = read_json(os.path.join(workdir, f'train_summary_{end}.json')) if start_step >= end else None
+    if done is not None:  # --resume on a finished run: nothing to do, and its summary stays as it was
+        return done
+    write_json(run_folder.path(workdir, run_folder.CONFIG), {**config.to_dict(), 'dataset': dataset})
+    loop = _Loop(config, workdir, data, gctm, tx, mngr, _record(config, dataset, dataset_dir, data, stats))
+    loop.minutes_before = _minutes_before(workdir, resuming, start_step)
+    loop.critic_minutes = critic_summary.get('critic_minutes_this_call', 0.0)
+    t0 = time.time()
+    loop.run(state, start_step, end, resume, tensorboard, show_progress, desc=f'train {dataset}')
     summary = {
         'dataset': dataset,
         'config': config.name,
         'steps': int(end),
         'resumed_from': int(start_step),
-        'minutes_this_call': round(minutes + critic_summary.get('critic_minutes_this_call', 0.0), 3),
+        'minutes_this_call': round((time.time() - t0) / 60 + loop.critic_minutes, 3),
         **critic_summary,
         'hardware': hardware.describe(),
     }
     write_json(os.path.join(workdir, f'train_summary_{end}.json'), summary)
     return summary
+
+
+class _Loop:
+    """The GCTM's update loop: metrics windows, NaN checks before every checkpoint, the training clock."""
+
+    def __init__(self, config, workdir, data, gctm, tx, mngr, record):
+        self.config, self.tc, self.workdir, self.data = config, config.train, workdir, data
+        self.static = dict(gctm=gctm, train_config=config.train, act_dim=data.act_dim)
+        self.tx, self.mngr, self.record = tx, mngr, record
+        self.minutes_before, self.critic_minutes = 0.0, 0.0
+
+    def run(self, state, start_step, end, resume, tensorboard, show_progress, desc):
+        tc = self.tc
+        logger = MetricsLogger(
+            run_folder.path(self.workdir, run_folder.METRICS),
+            resume_step=start_step if resume else None,
+            tensorboard_dir=run_folder.path(self.workdir, 'tb') if tensorboard else None,
+        )
+        self.last_good, self.t0 = start_step, time.time()
+        window = {'t0': time.time(), 'steps': 0, 'sums': {}}
+        bar = tqdm(
+            total=tc.steps, initial=start_step, desc=desc, disable=not show_progress, unit='step', dynamic_ncols=True
+        )
+        for step in range(start_step, end):
+            n = num_steps(step, tc.n0, tc.double_every, tc.n_max)
+            wb = self.data.windows.sample(batch_rng(tc.seed, step, 0), tc.batch_size)
+            gb = self.data.goals.sample(batch_rng(tc.seed, step, 1), tc.batch_size)
+            state, metrics = update(
+                state, _as_jax(wb), _as_jax(gb), tx=self.tx, critic_config=self.config.critic, n=n, **self.static
+            )
+            window['steps'] += 1
+            for k, v in metrics.items():
+                window['sums'][k] = window['sums'].get(k, 0.0) + v
+            done = step + 1
+            log_now = done % tc.log_every == 0 or done == end
+            if log_now or done % tc.ckpt_every == 0:  # never checkpoint a state whose losses were not checked
+                host = self._checked_means(window, done)
+            if log_now:
+                self._log(logger, bar, state, host, window, done, end, n)
+                window = {'t0': time.time(), 'steps': 0, 'sums': {}}
+            if done % tc.ckpt_every == 0 or done == end:
+                self._checkpoint(state, done)
+            bar.update(1)
+        bar.close()
+
+    def _checked_means(self, window, done):
+        host = {k: float(v) / window['steps'] for k, v in jax.device_get(window['sums']).items()}
+        bad = sorted(k for k, v in host.items() if not math.isfinite(v))
+        if bad:
+            raise NonFiniteLoss(
+                f'non-finite {", ".join(bad)} between steps {done - window["steps"]} and {done}; stopped. '
+                f'The last good checkpoint (step {self.last_good}) is kept in {self.workdir}/checkpoints; lower '
+                f'train.lr_base or check the data, then rerun with --resume.'
+            )
+        return host
+
+    def _log(self, logger, bar, state, host, window, done, end, n):
+        tc = self.tc
+        host['time/steps_per_s'] = window['steps'] / max(time.time() - window['t0'], 1e-9)
+        host['train/lr'] = tc.lr_base / (128.0 / tc.batch_size)
+        host['train/grid_n'] = n
+        if self.data.val_windows is not None and (done % tc.val_every == 0 or done == end):
+            vb = self.data.val_windows.sample(np.random.default_rng([tc.seed, 999]), tc.batch_size)
+            val = validation_losses(state, _as_jax(vb), jax.random.PRNGKey(999), n=n, **self.static)
+            host.update({k: float(v) for k, v in val.items()})
+        logger.log(done, host)
+        bar.set_postfix(loss=f'{host["train/loss"]:.4f}', sps=f'{host["time/steps_per_s"]:.1f}')
+
+    def _checkpoint(self, state, done):
+        checkpoint.save(self.mngr, done, state, self.record)
+        self.last_good = done
+        if self.minutes_before is not None:
+            minutes = self.minutes_before + self.critic_minutes + (time.time() - self.t0) / 60
+            write_json(run_folder.path(self.workdir, run_folder.CLOCK), {'step': done, 'minutes': round(minutes, 3)})

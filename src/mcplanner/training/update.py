@@ -31,12 +31,27 @@ def make_optimizer(train_config):
     return optax.chain(optax.clip_by_global_norm(train_config.grad_clip), optax.adam(lr))
 
 
+def multi_scale_loss(gctm, params, x1, cond, coarse, subbatch, rng):
+    """L_MS (Eq. 13) on a uniform sub-batch, one interval per sample: (K - 1) * d_i is unbiased for the sum over
+    i (the i = 0 term is identically zero, since G(x, 1, 1) = x). Direct and inner queries share one call."""
+    m = min(subbatch, x1.shape[0])
+    k_intervals = coarse.shape[0] - 1
+    i = jax.random.randint(rng, (m,), 1, k_intervals)
+    t0 = jnp.ones((m,))
+    xs, cs = x1[:m], cond[:m]
+    twice = lambda a, b: jnp.concatenate([a, b])  # noqa: E731
+    both = gctm.G(params, twice(xs, xs), twice(t0, t0), twice(coarse[i + 1], coarse[i]), twice(cs, cs))
+    direct, inner = both[:m], both[m:]
+    chain = gctm.G(params, inner, coarse[i], coarse[i + 1], cs)
+    return ((k_intervals - 1) * pseudo_huber(direct, chain)).mean()
+
+
 def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
     """Per-term losses (means over the batch or sub-batch) and diagnostics; `n` is the grid size N (static)."""
     tc = train_config
     x0 = jnp.concatenate([batch['states'], batch['actions']], axis=-1)
     b, horizon, _ = x0.shape
-    k_eps, k_ot, k_fm, k_t, k_k, k_s, k_ms, k_ctrl, k_top = jax.random.split(rng, 9)
+    k_eps, k_ot, k_fm, k_t, k_k, k_s, k_ms, k_ctrl = jax.random.split(rng, 8)
     base = linear_prior(batch['start'], batch['goal'], horizon, act_dim)
     eps = gctm.prior_sigma * jax.random.normal(k_eps, x0.shape)
     if tc.ot:
@@ -51,8 +66,6 @@ def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
 
     # L_GCTM (Eq. 11): t > u >= s on the grid; the EMA teacher takes up to `teacher_steps` Heun steps t -> u.
     i_t = jax.random.randint(k_t, (b,), 1, n + 1)
-    # The planner only ever queries t = 1; `top_fraction` of the samples start there (0 in Table 4).
-    i_t = jnp.where(jax.random.uniform(k_top, (b,)) < tc.top_fraction, n, i_t)
     i_u = jnp.maximum(i_t - jax.random.randint(k_k, (b,), 1, tc.teacher_steps + 1), 0)
     i_s = jnp.floor(jax.random.uniform(k_s, (b,)) * (i_u + 1)).astype(jnp.int32)
     t, u, s = grid[i_t], grid[i_u], grid[i_s]
@@ -65,25 +78,8 @@ def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
     terms = {'gctm_loss': consistency.mean(), 'fm_loss': fm.mean()}
     total = terms['gctm_loss'] + tc.lambda_fm * terms['fm_loss']
 
-    coarse = jnp.asarray(tc.coarse_grid, jnp.float32)
     if tc.use_ms:
-        # L_MS (Eq. 13) on a uniform sub-batch, one interval per sample: (K - 1) * d_i is unbiased for the sum
-        # over i (the i = 0 term is identically zero, since G(x, 1, 1) = x).
-        m = min(tc.ms_subbatch, b)
-        k_intervals = coarse.shape[0] - 1
-        i = jax.random.randint(k_ms, (m,), 1, k_intervals)
-        t0 = jnp.ones((m,))
-        xs, cs = x1[:m], cond[:m]
-        both = gctm.G(
-            params,
-            jnp.concatenate([xs, xs]),
-            jnp.concatenate([t0, t0]),
-            jnp.concatenate([coarse[i + 1], coarse[i]]),
-            jnp.concatenate([cs, cs]),
-        )
-        direct, inner = both[:m], both[m:]
-        chain = gctm.G(params, inner, coarse[i], coarse[i + 1], cs)
-        terms['ms_loss'] = ((k_intervals - 1) * pseudo_huber(direct, chain)).mean()
+        terms['ms_loss'] = multi_scale_loss(gctm, params, x1, cond, jnp.asarray(tc.coarse_grid), tc.ms_subbatch, k_ms)
         total = total + tc.lambda_ms * terms['ms_loss']
     if tc.use_ctrl:
         # L_ctrl (Eq. 14) on a uniform sub-batch, through the one-step plan tau(eps) = G(prior + eps, 1, 0).

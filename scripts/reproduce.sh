@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Re-runs one row of docs/RESULTS.md from data to the merged results.json, with the committed `cpu` config
+# (its presets give each maze its routing) and OGBench's protocol (tasks 1-5, 50 episodes each).
+#
+#   scripts/reproduce.sh DATASET [SEED ...]     e.g. scripts/reproduce.sh pointmaze-large-navigate-v0 0 1
+#
+# Env: EVAL_SEED (default 0), EPISODES (per task, default 50), RUNS (default runs). Every step resumes: the data is
+# kept if present, a training with checkpoints continues with --resume, and a finished evaluation is kept.
+set -euo pipefail
+if [ $# -lt 1 ]; then
+  echo "usage: scripts/reproduce.sh DATASET [SEED ...]   (see mcplanner data list)" >&2
+  exit 2
+fi
+name=$1
+shift
+seeds=${*:-0 1}
+runs=${RUNS:-runs}
+eval_seed=${EVAL_SEED:-0}
+episodes=${EPISODES:-50}
+out=$runs/evals/$name/eval${eval_seed}
+mcplanner data make "$name"
+for s in $seeds; do
+  work=$runs/$name/cpu-seed$s
+  resume=()
+  if [ -d "$work/checkpoints" ] && [ -n "$(ls -A "$work/checkpoints")" ]; then resume=(--resume); fi
+  mcplanner train "$name" --config cpu --seed "$s" --workdir "$work" --no-progress "${resume[@]}"
+done
+results=()
+for s in $seeds; do
+  if [ ! -f "$out/seed$s/results.json" ]; then
+    mcplanner eval "$name" --checkpoint "$runs/$name/cpu-seed$s" --episodes "$episodes" --eval-seed "$eval_seed" \
+      --out "$out/seed$s" --no-progress
+  fi
+  results+=("$out/seed$s/results.json")
+done
+if [ ${#results[@]} -gt 1 ]; then
+  mcplanner report --merge "${results[@]}" --out "$out/merged"
+  echo "row: $out/merged/results.json"
+else
+  echo "row: ${results[0]}"
+fi

@@ -1,1 +1,0 @@
-"""Closed-loop execution of generated plans and the replanning schedule."""

@@ -1,0 +1,130 @@
+"""Run a batch of gymnasium envs in closed loop on the planner's actions, replanning on a fixed schedule.
+
+All envs step together; every `replan_every` steps one batched decision (all envs, all candidates) makes new
+dense plans, whose actions are executed in order until the next decision. Finished envs leave the planner's batch.
+
+planner.action_gain scales the planned actions before the env's clip to its action box. A generative model
+conditioned only on (start, goal) averages the data's actions over the paths it cannot tell apart, so its
+actions come out shorter than the data's (|a| 0.79 against 0.96 on PointMaze windows, docs/DESIGN.md) and the
+agent moves slower than the expert it learned from. A gain > 1 restores the data's speed; 1.3 raises success on
+long routes (teleport, giant) and leaves large-navigate level (docs/RESULTS.md); the default stays 1 until every
+maze is measured with it.
+"""
+
+import dataclasses
+import time
+
+import jax
+import numpy as np
+from tqdm import tqdm
+
+from mcplanner.planners import routing as routing_lib
+from mcplanner.planners.decision import decide
+
+
+@dataclasses.dataclass
+class EpisodeLog:
+    success: np.ndarray  # [E] bool, info['success'] at each episode's last step
+    length: np.ndarray  # [E] steps taken
+    paths: list  # per env: [T, obs_dim] executed observations
+    goals: np.ndarray  # [E, obs_dim] each episode's goal observation (info['goal'] at reset)
+    first_plan: dict  # for plots: dense/coarse states and subgoal of the first decision, per env (raw units)
+    planner_calls: int
+    plan_seconds: float
+
+
+def _padded_rows(active_rows, total):
+    """The active envs' rows, padded (by repeating the first) to a size in total, ceil(total / 2), ... so that
+    finished episodes stop costing planner compute while the jitted planner sees at most log2(total) shapes."""
+    size = total
+    while size > 1 and (size + 1) // 2 >= len(active_rows):
+        size = (size + 1) // 2
+    return np.concatenate([active_rows, np.full(size - len(active_rows), active_rows[0])])
+
+
+class _Batch:
+    """The envs' state between steps: observations, goals, what is still running, and the plans being executed."""
+
+    def __init__(self, envs, reset_kwargs, normalizer):
+        obs, goals = [], []
+        for env, kw in zip(envs, reset_kwargs, strict=True):
+            ob, info = env.reset(**kw)
+            obs.append(ob)
+            goals.append(info['goal'])
+        self.envs, self.norm = envs, normalizer
+        self.obs, self.goals = np.asarray(obs, np.float32), np.asarray(goals, np.float32)
+        self.goal_n = normalizer.norm_obs(self.goals)
+        e = len(envs)
+        self.active, self.success = np.ones(e, bool), np.zeros(e, bool)
+        self.length = np.zeros(e, np.int64)
+        self.paths = [[o.copy()] for o in self.obs]
+        self.actions, self.warm, self.first_plan = None, None, None
+
+    def step(self, k, gain):
+        """Every running env executes action k of its plan (times `gain`, clipped to the action box)."""
+        for i in np.flatnonzero(self.active):
+            ob, _, terminated, truncated, info = self.envs[i].step(np.clip(gain * self.actions[i, k], -1.0, 1.0))
+            self.obs[i] = ob
+            self.paths[i].append(ob.copy())
+            self.length[i] += 1
+            if terminated or truncated:
+                self.active[i] = False
+                self.success[i] = bool(info['success'])
+
+
+def _decide(planner, batch, to_goal, key):
+    """One decision for the running envs; stores their dense actions (raw units) and warm-start latents."""
+    live = np.flatnonzero(batch.active)
+    rows = _padded_rows(live, len(batch.envs))
+    warm = None if batch.warm is None else (batch.warm[0][rows], batch.warm[1][rows])
+    d = decide(
+        planner,
+        batch.norm.norm_obs(batch.obs[rows]),
+        batch.goal_n[rows],
+        key,
+        to_goal=None if to_goal is None else to_goal[rows],
+        warm=warm,
+    )
+    if planner.config.warm_start:
+        if batch.warm is None:
+            shape = (len(batch.envs),) + d.dense.eps.shape[1:]
+            batch.warm = (np.zeros(shape, np.float32), np.zeros(shape, np.float32))
+        batch.warm[0][live] = np.asarray(d.coarse.eps)[: len(live)]
+        batch.warm[1][live] = np.asarray(d.dense.eps)[: len(live)]
+    batch.actions = np.zeros((len(batch.envs),) + d.dense.actions.shape[1:], np.float32)
+    batch.actions[live] = np.asarray(batch.norm.denorm_act(np.asarray(d.dense.actions)))[: len(live)]
+    if batch.first_plan is None:
+        batch.first_plan = {
+            'dense': batch.norm.denorm_obs(np.asarray(d.dense.states)),
+            'dense_actions': batch.actions.copy(),
+            'coarse': batch.norm.denorm_obs(np.asarray(d.coarse.states)),
+            'subgoal': batch.norm.denorm_obs(np.asarray(d.subgoal)),
+            'stride': np.asarray(d.stride),
+        }
+
+
+def run_episodes(envs, reset_kwargs, planner, normalizer, rng, max_steps, show_progress=True):
+    """Resets the envs with `reset_kwargs` and runs them to the end of their episodes with `planner`
+    (planners/planner.Planner) -> EpisodeLog."""
+    batch = _Batch(envs, reset_kwargs, normalizer)
+    t0 = time.perf_counter()
+    to_goal = routing_lib.to_goals(planner, batch.goal_n)  # fixed per episode: once per batch of goals
+    plan_seconds, calls = time.perf_counter() - t0, 0
+    gain = np.float32(planner.config.action_gain)
+    bar = tqdm(total=max_steps, desc='episodes', unit='step', disable=not show_progress, dynamic_ncols=True)
+    for t in range(max_steps):
+        if not batch.active.any():
+            break
+        k = t % planner.config.replan_every
+        if k == 0:
+            rng, key = jax.random.split(rng)
+            t0 = time.perf_counter()
+            _decide(planner, batch, to_goal, key)
+            plan_seconds += time.perf_counter() - t0
+            calls += 1
+        batch.step(k, gain)
+        bar.update(1)
+        bar.set_postfix(active=int(batch.active.sum()), success=int(batch.success.sum()))
+    bar.close()
+    paths = [np.asarray(p) for p in batch.paths]
+    return EpisodeLog(batch.success, batch.length, paths, batch.goals, batch.first_plan, calls, plan_seconds)

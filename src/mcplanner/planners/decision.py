@@ -1,0 +1,96 @@
+"""The two levels of the hierarchy in environment time, from one model.
+
+The critic's value V(s, g) gives an estimate d of the steps to the goal. The coarse level plans to the goal at the
+smallest trained stride k whose window spans d ((H - 1) k >= d), so the plan's duration matches the distance;
+its keyframe about one dense window ahead becomes the subgoal. The dense level plans at stride 1 from the current
+state to that subgoal (or straight to the goal when it is within one dense window); its actions are executed.
+With routing (routing.waypoints > 0), a goal beyond routing.reach steps is replaced, for this decision, by the
+waypoint that planners/routing/target.py picks.
+"""
+
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from mcplanner.networks.critic import steps_to_goal
+from mcplanner.planners.mcplanner import plan
+from mcplanner.planners.routing import target as target_lib
+
+
+class Decision(NamedTuple):
+    dense: object  # Plan at stride 1, from the state to the subgoal: its actions are executed
+    coarse: object  # Plan at `stride`, from the state to the goal or its waypoint
+    stride: jax.Array  # [B] int32
+    subgoal: jax.Array  # [B, obs]
+    route: jax.Array  # [B] estimated steps from the state to the goal (through the waypoint graph, with one)
+    route_found: jax.Array  # [B] bool: False where the waypoint graph connects no path from the state to the goal
+
+
+def choose_stride(distance, strides, horizon):
+    """Smallest stride whose window spans `distance` steps, else the largest. distance [B] -> [B] int32."""
+    strides = jnp.asarray(sorted(strides), jnp.int32)
+    spans = (horizon - 1) * strides
+    idx = jnp.sum(spans[None, :] < distance[:, None], axis=1)
+    return strides[jnp.minimum(idx, len(strides) - 1)]
+
+
+def estimated_distance(planner, obs, goal):
+    """[B] the critic's steps from obs to goal; without a critic, one window of the coarsest stride."""
+    pm = planner.model
+    if pm.critic_net is None:
+        return jnp.full(obs.shape[0], (pm.horizon - 1) * max(planner.strides), jnp.float32)
+    return steps_to_goal(pm.critic_net.apply(planner.critic_params, obs, goal), pm.discount)
+
+
+def reach_of(planner):
+    """Steps beyond which the coarse level plans to a waypoint: routing.reach, or one coarse window."""
+    return int(planner.routing_config.reach) or (planner.model.horizon - 1) * max(planner.strides)
+
+
+def coarse_target(planner, obs, goal, to_goal):
+    """(target [B, obs], its distance [B], the route to the goal [B], route found [B] bool) for the coarse level.
+    Where the graph finds no path, the target is the reachable waypoint the critic puts nearest the goal."""
+    r = planner.routing
+    if r.waypoints is None or planner.model.critic_net is None:
+        distance = estimated_distance(planner, obs, goal)
+        return goal, distance, distance, jnp.ones(obs.shape[0], bool)
+    edge = float(planner.routing_config.edge)
+    choice = target_lib.choose(planner.model, planner.critic_params, obs, goal, r, reach_of(planner), edge, to_goal)
+    return choice.target, choice.distance, choice.route, choice.route < target_lib.NO_ROUTE
+
+
+@functools.partial(jax.jit, static_argnames=('force_stride',))
+def decide(planner, obs, goal, rng, *, to_goal=None, warm=None, force_stride=None):
+    """obs, goal [B, obs] normalized -> Decision. `to_goal` [B, W]: the waypoints' graph distances to each goal
+    (routing.to_goals, once per batch of goals). `warm`: the previous decision's (coarse eps, dense eps), each
+    [B, H, D], as candidate 0 of each level. `force_stride` fixes the coarse stride instead of choosing it from
+    the critic's distance."""
+    pm, pc = planner.model, planner.config
+    k_coarse, k_dense = jax.random.split(rng)
+    dense_span = pm.horizon - 1
+    target, distance, route, found = coarse_target(planner, obs, goal, to_goal)
+    stride = choose_stride(distance, planner.strides, pm.horizon)
+    if force_stride is not None:
+        stride = jnp.full_like(stride, force_stride)
+        distance = jnp.full_like(distance, (pm.horizon - 1) * force_stride)
+    # The keyframe about one dense window ahead: index ceil((H - 1) / k), at most the last one.
+    j = jnp.minimum(jnp.ceil(dense_span / stride).astype(jnp.int32), pm.horizon - 1)
+    warm_coarse, warm_dense = (None, None) if warm is None else warm
+    coarse = plan(planner, obs, target, stride, k_coarse, warm=warm_coarse)
+    subgoal = coarse.states[jnp.arange(obs.shape[0]), j]
+    near = (stride <= 1) | (distance <= dense_span)
+    subgoal = jnp.where(near[:, None], target, subgoal)
+    progress_at = min(pc.replan_every, pm.horizon - 1) if pc.dense_value == 'progress' else 0
+    dense = plan(
+        planner,
+        obs,
+        subgoal,
+        jnp.ones_like(stride),
+        k_dense,
+        warm=warm_dense,
+        progress_at=progress_at,
+        with_hierarchy=False,
+    )
+    return Decision(dense, coarse, stride, subgoal, route, found)

@@ -1,0 +1,66 @@
+"""The Planner: what every decision of a trained run shares, built once per run.
+
+A flax struct, so that the jitted planner verbs (mcplanner.plan, decision.decide) take it as one argument: its
+arrays (the EMA GCTM's params, the critic's, the routing layer's) are traced, its settings (the networks, the
+planner and routing configs, the trained strides, the latent's scale) are static.
+"""
+
+import dataclasses
+
+import flax
+
+from mcplanner import configs
+from mcplanner.planners import routing as routing_lib
+
+
+@dataclasses.dataclass(frozen=True)
+class PlannerModel:
+    """The networks and shapes of a trained run (hashable: a static part of the Planner)."""
+
+    gctm: object
+    critic_net: object | None
+    obs_dim: int
+    act_dim: int
+    horizon: int
+    discount: float
+
+
+@flax.struct.dataclass
+class Planner:
+    params: dict  # the GCTM's EMA params
+    critic_params: dict | None
+    routing: routing_lib.Routing
+    model: PlannerModel = flax.struct.field(pytree_node=False)
+    config: configs.PlannerConfig = flax.struct.field(pytree_node=False)
+    routing_config: configs.RoutingConfig = flax.struct.field(pytree_node=False)
+    strides: tuple = flax.struct.field(pytree_node=False)  # the coarse level's choices (the run's trained strides)
+    sigma: float = flax.struct.field(pytree_node=False)  # the latent's std (model.prior_sigma)
+
+
+def planner_model(trained):
+    """PlannerModel of a TrainedModel (training/components.load_trained)."""
+    return PlannerModel(
+        gctm=trained.gctm,
+        critic_net=trained.critic_net,
+        obs_dim=trained.obs_dim,
+        act_dim=trained.act_dim,
+        horizon=trained.config.model.horizon,
+        discount=trained.config.critic.discount,
+    )
+
+
+def make_planner(trained, config=None):
+    """The Planner of a trained run with `config` (a Config; default: the run's own), its routing built from the
+    run's files (planners/routing)."""
+    config = config or trained.config
+    pm = planner_model(trained)
+    return Planner(
+        params=trained.params,
+        critic_params=trained.critic_params,
+        routing=routing_lib.build(trained, pm, config.routing),
+        model=pm,
+        config=config.planner,
+        routing_config=config.routing,
+        strides=tuple(int(k) for k in trained.strides),
+        sigma=float(trained.config.model.prior_sigma),
+    )

@@ -1,0 +1,66 @@
+"""Line of sight through the data's support: an occupancy grid of the training states' xy, and segments
+checked against it in jax inside the planner's jitted decision.
+
+The critic is optimistic across walls at short range too: on giant-navigate the waypoint it picks can lie round a
+corner, the dense plan toward it cuts through the corner, and the agent presses against the wall. No agent in the
+data ever stood inside a wall, so a straight segment whose points all fall in cells the data visited is one the
+agent can move along (the data's centres keep the body's clearance from walls by themselves). With
+routing.line_of_sight, routing/target.choose only hands the coarse level a target in sight: a goal out of sight
+is routed through a waypoint, the best in sight (by the graph's distance to the goal) among the
+SIGHT_CANDIDATES best reachable ones; the waypoint graph's edges, its last hops to the goals and the state's first
+hops into it must be in sight too (routing/graph.py).
+"""
+
+import flax
+import jax.numpy as jnp
+import numpy as np
+
+CELL = 0.5  # position units per grid cell (maze cells are 4 wide; a step moves at most ~0.3)
+POINTS = 32  # points along a segment, after its start (a reach of 31 steps spans at most ~9 units: <= cell / 2)
+SIGHT_CANDIDATES = 512  # reachable waypoints, best first, checked for sight (a 31-step reach holds ~200)
+
+
+@flax.struct.dataclass
+class Sight:
+    occupied: jnp.ndarray  # [nx, ny] bool
+    origin: jnp.ndarray  # [2] raw xy of cell (0, 0)'s corner
+    cell: jnp.ndarray  # [] cell size
+    xy_mean: jnp.ndarray  # [2] the normalizer's, to map normalized states to raw xy
+    xy_std: jnp.ndarray  # [2]
+
+
+def grid(xy, cell=CELL):
+    """(occupied [nx, ny] bool, origin [2]): cell (i, j) spans origin + (i, j) * cell .. + cell and is occupied
+    where some row of `xy` [n, 2] lies in it. One cell of margin round the data stays free."""
+    xy = np.asarray(xy, np.float64)[:, :2]
+    if not len(xy) or not np.isfinite(xy).all():
+        raise ValueError('sight.grid needs finite xy rows')
+    origin = np.floor(xy.min(0) / cell) * cell - cell
+    idx = np.floor((xy - origin) / cell).astype(np.int64)
+    occupied = np.zeros(idx.max(0) + 2, bool)
+    occupied[idx[:, 0], idx[:, 1]] = True
+    return occupied, origin.astype(np.float32)
+
+
+def make(occupied, origin, cell, normalizer):
+    return Sight(
+        jnp.asarray(occupied, bool),
+        jnp.asarray(origin, jnp.float32),
+        jnp.float32(cell),
+        jnp.asarray(normalizer.obs_mean[:2], jnp.float32),
+        jnp.asarray(normalizer.obs_std[:2], jnp.float32),
+    )
+
+
+def in_sight(sight, a, b):
+    """a [..., obs], b [..., obs] (normalized, broadcastable) -> [...] bool: the segment a -> b stays in visited
+    cells (the start itself is not checked: an agent pressed against a wall may stand where the data did not)."""
+    pa = a[..., :2] * sight.xy_std + sight.xy_mean
+    pb = b[..., :2] * sight.xy_std + sight.xy_mean
+    t = jnp.asarray(np.arange(1, POINTS + 1) / POINTS, jnp.float32)
+    pts = pa[..., None, :] + t[:, None] * (pb - pa)[..., None, :]  # [..., P, 2]
+    idx = jnp.floor((pts - sight.origin) / sight.cell).astype(jnp.int32)
+    size = jnp.asarray(sight.occupied.shape, jnp.int32)
+    inside = jnp.all((idx >= 0) & (idx < size), axis=-1)
+    idx = jnp.clip(idx, 0, size - 1)
+    return jnp.all(inside & sight.occupied[idx[..., 0], idx[..., 1]], axis=-1)

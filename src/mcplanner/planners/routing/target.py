@@ -1,0 +1,81 @@
+"""Composition beyond one window: the critic picks a dataset state as the coarse level's goal.
+
+A coarse plan spans at most (H - 1) * k_max environment steps (496 at H 32, stride 16), and a stitch dataset's
+201-step episodes train strides up to 4 only (124 steps). A goal farther than that is beyond the model's reach in
+one plan. Then the coarse level plans to a waypoint instead: among W states drawn from the training data
+(routing/nodes.py), the one closest to the goal by the critic's estimated steps among those the critic deems
+reachable within `reach` steps; if none is, the one that minimizes the estimated steps through it. The critic
+learns by TD bootstrapping, so its distances cross episode boundaries where the model's windows cannot: a chain
+of waypoints, one per decision, stitches episodes. With routing.edge > 0, "nearest the goal" is measured
+along a graph of the waypoints instead of by the critic's direct estimate (routing/graph.py).
+"""
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from mcplanner.planners.routing import sight as sight_lib
+from mcplanner.planners.routing import step_scale
+
+NO_ROUTE = 1e6  # added to the critic's direct estimate where the waypoint graph connects no path to the goal
+FIRST_HOPS = 16  # with a graph: the nearest waypoints (within `edge`) through which a path may leave the state
+
+
+class Choice(NamedTuple):
+    target: jax.Array  # [B, obs] the goal, or the waypoint the coarse level plans to
+    distance: jax.Array  # [B] estimated steps to the target
+    route: jax.Array  # [B] estimated steps to the goal itself (along the graph, with one; >= NO_ROUTE: no path)
+
+
+def pair_steps(pm, critic_params, a, b, knots=None):
+    """[n, obs] x [m, obs] -> [n, m] the critic's steps from each row of a to each row of b (normalized),
+    in real steps where `knots` (routing/step_scale.py) are given."""
+    n, m = a.shape[0], b.shape[0]
+    steps = step_scale.critic_steps(pm, critic_params, jnp.repeat(a, m, axis=0), jnp.tile(b, (n, 1)), knots)
+    return steps.reshape(n, m)
+
+
+def choose(pm, critic_params, obs, goal, routing, reach, edge, to_goal=None):
+    """obs, goal [B, obs] (normalized), `routing` (routing.Routing with waypoints [W, obs]) -> Choice (target,
+    its steps, the goal's steps). The goal itself where it is within `reach` steps, else the reachable waypoint
+    nearest the goal. With the waypoint graph (routing/graph.py: `to_goal` [B, W] each waypoint's path length to
+    the goal, routing.graph [W, W] all paths), both distances are the graph's: from the state, a first hop of at
+    most `edge` steps to one of its FIRST_HOPS nearest waypoints, then the graph; the critic's direct estimate is
+    trusted only within `edge` steps. So a waypoint behind a wall is neither "reachable" nor "near the goal".
+    routing.knots: every critic estimate in real steps (routing/step_scale.py), and so are `reach` and `edge`.
+    routing.sight (routing/sight.py): the target must be in sight through the data's support; a goal out of
+    sight goes through the best waypoint in sight, where one of the SIGHT_CANDIDATES best reachable ones is."""
+    waypoints, graph, knots, sight = routing.waypoints, routing.graph, routing.knots, routing.sight
+    b, w = obs.shape[0], waypoints.shape[0]
+
+    d_goal = step_scale.critic_steps(pm, critic_params, obs, goal, knots)  # [B]
+    d_sw = pair_steps(pm, critic_params, obs, waypoints, knots)  # [B, W]
+    if to_goal is None:
+        d_wg = pair_steps(pm, critic_params, waypoints, goal, knots).T
+    else:
+        d_wg = to_goal
+        neg, first = jax.lax.top_k(-jnp.where(d_sw <= edge, d_sw, jnp.inf), min(FIRST_HOPS, w))  # [B, k]
+        if sight is not None:  # a first hop out of sight is no hop
+            neg = jnp.where(sight_lib.in_sight(sight, obs[:, None], waypoints[first]), neg, -jnp.inf)
+        along = jnp.min(-neg[:, :, None] + graph[first], axis=1)  # [B, W] state -> first hop -> waypoint
+        d_sw = jnp.where(jnp.isfinite(-neg).any(axis=1, keepdims=True), along, d_sw)  # no first hop: the critic
+        via = jnp.min(d_sw + to_goal, axis=1)
+        d_goal = jnp.where(d_goal <= edge, d_goal, jnp.where(jnp.isfinite(via), via, d_goal))
+    reachable = d_sw <= reach
+    pick = jnp.where(
+        reachable.any(axis=1),
+        jnp.argmin(jnp.where(reachable, d_wg, jnp.inf), axis=1),
+        jnp.argmin(d_sw + d_wg, axis=1),
+    )
+    far = d_goal > reach
+    if sight is not None:
+        ranked = jnp.where(reachable, d_wg, jnp.inf)
+        neg, cand = jax.lax.top_k(-ranked, min(sight_lib.SIGHT_CANDIDATES, w))  # [B, k], best first
+        seen = sight_lib.in_sight(sight, obs[:, None], waypoints[cand]) & jnp.isfinite(neg)
+        has = seen.any(axis=1)
+        pick = jnp.where(has, cand[jnp.arange(b), jnp.argmax(seen, axis=1)], pick)
+        far = far | (has & ~sight_lib.in_sight(sight, obs, goal))
+    target = jnp.where(far[:, None], waypoints[pick], goal)
+    distance = jnp.where(far, d_sw[jnp.arange(b), pick], d_goal)
+    return Choice(target, distance, d_goal)

@@ -1,0 +1,248 @@
+"""The closed loop counts success as the env reports it; the evaluation protocol and report on a tiny run."""
+
+import dataclasses
+import json
+import os
+
+import jax
+import numpy as np
+import pytest
+
+from mcplanner.evaluation.report import evaluate_runs
+from mcplanner.planners import closed_loop
+from mcplanner.planners.decision import Decision
+from mcplanner.planners.mcplanner import Plan
+from mcplanner.planners.planner import make_planner
+from mcplanner.training.components import load_trained
+
+
+class ScriptedEnv:
+    """Reports success when the step count reaches `succeed_at` (terminating), else truncates at `limit`."""
+
+    def __init__(self, succeed_at, limit):
+        self.succeed_at, self.limit, self.t = succeed_at, limit, 0
+
+    def reset(self, **kw):
+        self.t = 0
+        return np.zeros(2, np.float32), {'goal': np.ones(2, np.float32)}
+
+    def step(self, action):
+        self.actions = getattr(self, 'actions', []) + [np.asarray(action)]
+        self.t += 1
+        success = self.succeed_at is not None and self.t >= self.succeed_at
+        truncated = self.t >= self.limit
+        return np.zeros(2, np.float32), float(success), success, truncated and not success, {'success': float(success)}
+
+
+def _fake_decide(h, actions=None):
+    """A planners.decision.decide stand-in whose dense plan has the given normalized actions [H, 2] (zeros)."""
+
+    def fake(planner, obs, goal, rng, **kw):
+        b = obs.shape[0]
+        acts = jax.numpy.zeros((b, h, 2)) if actions is None else jax.numpy.broadcast_to(actions, (b, h, 2))
+        z = jax.numpy.zeros(b)
+        p = Plan(jax.numpy.zeros((b, h, 2)), acts, jax.numpy.zeros((b, 5, h, 2)), z, z, z, z[:, None], z[:, None, None])
+        return Decision(p, p, jax.numpy.ones(b, jax.numpy.int32), goal, z, jax.numpy.ones(b, bool))
+
+    return fake
+
+
+def _run(planner, trained, envs, max_steps):
+    resets = [{}] * len(envs)
+    return closed_loop.run_episodes(
+        envs, resets, planner, trained.normalizer, jax.random.PRNGKey(0), max_steps, show_progress=False
+    )
+
+
+def test_success_counted_as_env_reports(tiny_run, monkeypatch):
+    trained = load_trained(tiny_run)
+    monkeypatch.setattr(closed_loop, 'decide', _fake_decide(trained.config.model.horizon))
+    envs = [ScriptedEnv(5, 20), ScriptedEnv(None, 20), ScriptedEnv(20, 20), ScriptedEnv(21, 20)]
+    log = _run(make_planner(trained), trained, envs, 20)
+    np.testing.assert_array_equal(log.success, [True, False, True, False])
+    np.testing.assert_array_equal(log.length, [5, 20, 20, 20])
+
+
+def test_action_gain_scales_then_clips_the_planned_actions(tiny_run, monkeypatch):
+    trained = load_trained(tiny_run)
+    h = trained.config.model.horizon
+    planned = np.tile(np.array([[0.3, -0.2]], np.float32), (h, 1))
+    planned[1] = [3.0, -4.0]  # beyond the box once denormalized and doubled
+    monkeypatch.setattr(closed_loop, 'decide', _fake_decide(h, planned))
+    planner = make_planner(trained)
+    planner = planner.replace(config=dataclasses.replace(planner.config, action_gain=2.0, replan_every=h))
+    env = ScriptedEnv(None, 3)
+    _run(planner, trained, [env], 3)
+    expected = np.clip(2.0 * np.asarray(trained.normalizer.denorm_act(planned[:3])), -1.0, 1.0)
+    np.testing.assert_allclose(np.stack(env.actions), expected, rtol=1e-6)
+    assert np.abs(expected[1]).max() == 1.0  # the clip is exercised
+    assert not np.allclose(expected[0], np.asarray(trained.normalizer.denorm_act(planned[:1]))[0])  # so is the gain
+
+
+@pytest.mark.slow
+def test_eval_smoke_writes_results_and_plots(tiny_run, tmp_path):
+    out = str(tmp_path / 'eval')
+    s = evaluate_runs([tiny_run], out, (1, 2), 1, eval_seed=0, show_progress=False)
+    with open(os.path.join(out, 'results.json')) as f:
+        r = json.load(f)
+    assert set(r['per_task_success']) == {'task1', 'task2'}
+    assert 0.0 <= r['overall_success_mean'] <= 100.0 and r['episodes_per_task'] == 1
+    run = r['runs'][0]
+    assert len(run['episode_success']) == len(run['episode_length']) == 2  # per episode, in protocol order
+    assert np.mean(run['episode_length']) == run['mean_length']
+    for name in ('task1.png', 'task1_episodes.png', 'task2_episodes.png', 'success.png'):
+        assert os.path.exists(os.path.join(out, 'plots', name)), name
+    assert s['paper_mcplanner'] == 86
+    with open(os.path.join(out, 'table.md')) as f:
+        row = f.read().splitlines()[2]
+    ours = f'{r["overall_success_mean"]:.0f} ±0'
+    assert row == f'| pointmaze | medium-navigate-v0 | {ours} | 1 x 2 x 1 | 86 | 91 (GCIQL+TTGS) |'
+
+
+@pytest.mark.slow
+def test_eval_smoke_with_the_routing_layer(tiny_run, tmp_path, data_dir):
+    trained = load_trained(tiny_run)
+    assert trained.critic_net is not None
+    assert trained.dataset_dir == os.path.abspath(data_dir)  # the routing files are drawn from its file
+    routing = {
+        'routing.waypoints': 64,
+        'routing.edge': 4,
+        'routing.reach': 12,
+        'routing.calibrate_steps': True,
+        'routing.draw': 'cover',
+        'routing.avoid_jumps': True,  # medium has no teleporters: no discs
+        'routing.line_of_sight': True,
+        'planner.dense_value': 'progress',
+    }
+    out = str(tmp_path / 'eval_graph')
+    evaluate_runs([tiny_run], out, (1,), 2, eval_seed=0, overrides=routing, show_progress=False)
+    with open(os.path.join(out, 'results.json')) as f:
+        r = json.load(f)
+    assert r['planner']['routing'] == {
+        'waypoints': 64,
+        'draw': 'cover',
+        'reach': 12,
+        'edge': 4,
+        'calibrate_steps': True,
+        'avoid_jumps': True,
+        'jump_margin': 0.5,
+        'line_of_sight': True,
+    }
+    assert r['planner']['dense_value'] == 'progress'
+    for name in ('waypoints_cover.npz', 'support.npz', 'step_pairs.npz', 'gambles.npz'):  # drawn once, kept
+        assert os.path.exists(os.path.join(tiny_run, 'routing', name)), name
+    assert r['runs'][0]['planner_calls'] > 0 and 0.0 <= r['overall_success_mean'] <= 100.0
+
+
+def seed_result(seed, per_task, planner=None, runs=True):
+    """A one-seed results.json as `mcplanner eval` writes it (with its runs) or as docs/results keeps it."""
+    overall = float(np.mean(list(per_task.values())))
+    run = {
+        'per_task_success': per_task,
+        'overall_success': overall,
+        'train_seed': seed,
+        'train_minutes': 50.0,
+        'eval_minutes': 20.0,
+    }
+    result = {
+        'dataset': 'pointmaze-large-navigate-v0',
+        'overall_success_mean': overall,
+        'overall_success_std': 0.0,
+        'per_task_success': per_task,
+        'seeds': [seed],
+        'eval_seed': 0,
+        'episodes_per_task': 50,
+        'config': 'cpu',
+        'planner': planner or {'waypoints': 2048},
+        'command': f'mcplanner eval s{seed}',
+        'train_minutes': [50.0],
+        'eval_minutes': [20.0],
+        'hardware': 'cpu box',
+    }
+    if runs:
+        result['runs'] = [run]
+    return result
+
+
+def test_summary_percentages_carry_no_float_noise():
+    from mcplanner.evaluation.protocol import percent
+    from mcplanner.evaluation.report import summarize
+
+    assert percent(100.0 * np.mean([True] * 28 + [False] * 22)) == 56.0  # a task's success, as evaluate stores it
+    runs = [
+        {'per_task_success': {'task1': p}, 'overall_success': p, 'train_seed': s, 'train_minutes': 1, 'eval_minutes': 1}
+        for s, p in ((0, 90.8), (1, 65.6))
+    ]
+    s = summarize(runs, 'pointmaze-giant-stitch-v0', 'cpu', {}, 0, 50, 'c')
+    assert s['overall_success_mean'] == 78.2 and s['overall_success_std'] == 12.6
+    assert s['per_task_success'] == {'task1': 78.2} and s['per_task_success_std'] == {'task1': 12.6}
+
+
+def test_merge_joins_seeds_as_one_multi_seed_eval(tmp_path):
+    from mcplanner.errors import UserError
+    from mcplanner.evaluation.merge import merge_results
+
+    paths = []
+    for seed, per_task, runs in (
+        (0, {'task1': 100.0, 'task2': 80.0}, False),
+        (1, {'task1': 60.0, 'task2': 40.0}, True),
+    ):
+        paths.append(str(tmp_path / f'seed{seed}.json'))
+        with open(paths[-1], 'w') as f:
+            json.dump(seed_result(seed, per_task, runs=runs), f)
+    s = merge_results(paths, str(tmp_path / 'merged'), 'mcplanner report --merge')
+    with open(tmp_path / 'merged' / 'results.json') as f:
+        r = json.load(f)
+    assert r['seeds'] == [0, 1] and r['overall_success_mean'] == 70.0 and r['overall_success_std'] == 20.0
+    assert r['per_task_success'] == {'task1': 80.0, 'task2': 60.0}
+    assert r['per_task_success_std'] == {'task1': 20.0, 'task2': 20.0}
+    assert r['command'] == 'mcplanner eval s0; mcplanner eval s1; mcplanner report --merge'
+    assert r['hardware'] == 'cpu box' and r['paper_mcplanner'] == 81 and s['eval_minutes'] == [20.0, 20.0]
+    assert os.path.exists(tmp_path / 'merged' / 'plots' / 'success.png')
+    from mcplanner.cli.main import main
+
+    assert main(['report', '--merge', *paths]) == 2  # no --out
+    assert main(['report', '--merge', *paths, '--out', str(tmp_path / 'cli')]) == 0
+    with open(tmp_path / 'cli' / 'results.json') as f:
+        assert json.load(f)['per_task_success'] == r['per_task_success']
+    with pytest.raises(UserError, match='appear twice'):
+        merge_results([paths[1], paths[1]], str(tmp_path / 'twice'), 'c')
+    elsewhere = str(tmp_path / 'elsewhere.json')
+    with open(elsewhere, 'w') as f:
+        json.dump(seed_result(3, {'task1': 0.0, 'task2': 0.0}) | {'hardware': 'box B'}, f)
+    assert merge_results([elsewhere, paths[0]], str(tmp_path / 'hw'), 'c')['hardware'] == 'box B / cpu box'
+    other = str(tmp_path / 'other_planner.json')
+    with open(other, 'w') as f:
+        json.dump(seed_result(2, {'task1': 0.0, 'task2': 0.0}, planner={'waypoints': 4096}), f)
+    with pytest.raises(UserError, match='differ in planner'):
+        merge_results([paths[0], other], str(tmp_path / 'mixed'), 'c')
+    with open(other, 'w') as f:
+        f.write('{"truncated')
+    with pytest.raises(UserError, match='other_planner.json is unreadable'):
+        merge_results([paths[0], other], str(tmp_path / 'corrupt'), 'c')
+
+
+def test_report_collects_the_newest_eval_per_dataset_and_names_a_corrupt_file(tmp_path, capsys, monkeypatch):
+    from mcplanner.cli.main import main
+
+    for name, seed, per_task in (('old', 0, {'task1': 10.0}), ('new', 1, {'task1': 90.0})):
+        os.makedirs(tmp_path / 'runs' / name)
+        with open(tmp_path / 'runs' / name / 'results.json', 'w') as f:
+            json.dump(seed_result(seed, per_task), f)
+    os.utime(tmp_path / 'runs' / 'old' / 'results.json', (0, 0))  # older than 'new'
+    results = tmp_path / 'results'
+    assert main(['report', '--runs', str(tmp_path / 'runs'), '--results-dir', str(results)]) == 0
+    with open(results / 'eval_pointmaze-large-navigate-v0.json') as f:
+        assert json.load(f)['overall_success_mean'] == 90.0
+    os.makedirs(tmp_path / 'runs' / 'bad')
+    with open(tmp_path / 'runs' / 'bad' / 'results.json', 'w') as f:
+        f.write('{"cut')
+    assert main(['report', '--runs', str(tmp_path / 'runs')]) == 2
+    assert 'bad/results.json is unreadable' in capsys.readouterr().err
+    # A file that goes between the search and the read (a run folder being cleaned up) is skipped, not an error.
+    from mcplanner.cli import report_cmd
+
+    os.remove(tmp_path / 'runs' / 'bad' / 'results.json')
+    vanished = [str(tmp_path / 'runs' / 'gone' / 'results.json'), str(tmp_path / 'runs' / 'new' / 'results.json')]
+    monkeypatch.setattr(report_cmd.glob, 'glob', lambda *a, **k: vanished)
+    assert [r['overall_success_mean'] for r in report_cmd.collect(str(tmp_path / 'runs'))] == [90.0]
