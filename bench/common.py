@@ -77,12 +77,13 @@ def planned_episodes(trained, overrides, envs, resets, seed, max_steps):
     return run_planned_episodes(make_planner(trained, config), trained, envs, resets, seed, max_steps, False)
 
 
-def run_parser(doc, overrides=False):
-    """The arguments every bench on a trained run shares: --checkpoint RUN, --out JSON (and --set overrides)."""
+def run_parser(doc, overrides=False, many=False):
+    """The arguments every bench on trained runs shares: --checkpoint RUN (several with `many`: one per training
+    seed), --out JSON (and --set overrides)."""
     import argparse
 
     p = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument('--checkpoint', required=True, metavar='RUN')
+    p.add_argument('--checkpoint', required=True, metavar='RUN', nargs='+' if many else None)
     p.add_argument('--out', default=None, help='JSON path')
     if overrides:
         p.add_argument('--set', action='append', default=[], metavar='SECTION.KEY=VALUE', help='planner.*, routing.*')

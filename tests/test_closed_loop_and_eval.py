@@ -42,7 +42,8 @@ def _fake_decide(h, actions=None):
         acts = jax.numpy.zeros((b, h, 2)) if actions is None else jax.numpy.broadcast_to(actions, (b, h, 2))
         z = jax.numpy.zeros(b)
         p = Plan(jax.numpy.zeros((b, h, 2)), acts, jax.numpy.zeros((b, 5, h, 2)), z, z, z, z[:, None], z[:, None, None])
-        return Decision(p, p, jax.numpy.ones(b, jax.numpy.int32), goal, z, jax.numpy.ones(b, bool))
+        yes = jax.numpy.ones(b, bool)
+        return Decision(p, p, jax.numpy.ones(b, jax.numpy.int32), goal, z, yes, ~yes)
 
     return fake
 
@@ -80,6 +81,20 @@ def test_action_gain_scales_then_clips_the_planned_actions(tiny_run, monkeypatch
 
 
 @pytest.mark.slow
+def test_the_line_controller_executes_the_unit_vector_toward_the_target(tiny_run, monkeypatch):
+    trained = load_trained(tiny_run)
+    h = trained.config.model.horizon
+    planned = np.full((h, 2), 0.7, np.float32)  # the model's actions, which the line controller ignores
+    monkeypatch.setattr(closed_loop, 'decide', _fake_decide(h, planned))  # its subgoal: the goal (1, 1)
+    env = ScriptedEnv(None, 3)  # the agent stays at (0, 0)
+    closed_loop.run_episodes(
+        [env], [{}], make_planner(trained), trained.normalizer, jax.random.PRNGKey(0), 3, False, controller='line'
+    )
+    np.testing.assert_allclose(np.stack(env.actions), np.full((3, 2), 1 / np.sqrt(2)), rtol=1e-6)
+    with pytest.raises(ValueError, match='controller must be one of'):
+        closed_loop.run_episodes([env], [{}], make_planner(trained), trained.normalizer, None, 3, False, 'oracle')
+
+
 def test_eval_smoke_writes_results_and_plots(tiny_run, tmp_path):
     out = str(tmp_path / 'eval')
     s = evaluate_runs([tiny_run], out, (1, 2), 1, eval_seed=0, show_progress=False)

@@ -172,6 +172,14 @@ def test_a_run_plans_with_its_own_saved_planner_and_routing():
         configs.planning_of(saved, {'train.steps': 1, 'routing.waypoints': 8, 'model.width': 4})
 
 
+def test_a_run_can_plan_as_published_with_the_paper_planner():
+    saved = configs.load('cpu', dataset='pointmaze-giant-navigate-v0')
+    config = configs.planning_of(saved, {'planner.num_candidates': 4}, 'paper')
+    assert config.routing == configs.RoutingConfig()  # no routing: Alg. 2 alone
+    assert config.planner.endpoint == 'chain' and config.planner.dense_value == 'hops'
+    assert config.planner.num_candidates == 4 and config.train == saved.train and config.model == saved.model
+
+
 def test_presets_give_each_maze_its_waypoints_and_set_overrides_them():
     assert configs.load('cpu', dataset='pointmaze-medium-navigate-v0').routing.waypoints == 1024
     assert configs.load('cpu', dataset='pointmaze-large-stitch-v0').routing.waypoints == 2048

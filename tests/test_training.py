@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mcplanner import configs
+from mcplanner import configs, run_folder
 from mcplanner.evaluation.report import train_minutes
 from mcplanner.gctm.model import make_gctm, uniform_stats
 from mcplanner.training import loop
@@ -144,14 +144,14 @@ def test_resume_continues_exactly(tmp_path, data_dir, tiny_config, tiny_run):
     """20 steps in one go (tiny_run) == 10 steps, stop, resume to 20."""
     workdir = str(tmp_path / 'split')
     loop.train(tiny_config, 'pointmaze-medium-navigate-v0', workdir, data_dir, show_progress=False, stop_after=10)
-    with open(os.path.join(workdir, loop.CLOCK)) as f:
+    with open(os.path.join(workdir, run_folder.CLOCK)) as f:
         first = json.load(f)
     assert first['step'] == 10 and first['minutes'] > 0
     os.remove(os.path.join(workdir, 'train_summary_10.json'))  # as if the first call was killed after its checkpoint
     second = loop.train(
         tiny_config, 'pointmaze-medium-navigate-v0', workdir, data_dir, show_progress=False, resume=True
     )
-    with open(os.path.join(workdir, loop.CLOCK)) as f:
+    with open(os.path.join(workdir, run_folder.CLOCK)) as f:
         clock = json.load(f)
     # The clock carries the killed call's minutes on: the run's minutes exceed the resumed call's.
     assert clock['step'] == 20 and clock['minutes'] > first['minutes']

@@ -81,6 +81,30 @@ def test_hierarchy_plans_to_the_waypoint():
     assert float(jnp.abs(without.states[0, -1] - jnp.array([0.2, 0.0])).max()) > 0.1
 
 
+def test_a_coarse_plan_no_row_needs_is_not_computed_and_its_latent_carries_over():
+    from mcplanner.planners.mcplanner import plan
+
+    pc = PlannerConfig(num_candidates=3, top_m=1, refine_steps=0, beta=0.0, warm_start=True)
+    obs = jnp.zeros((2, 2))
+    goal = jnp.array([[0.3, 0.0], [0.0, 0.5]])  # 3 and 5 steps: both within one dense window (H - 1 = 7)
+    planner = make(PM, {}, pc=pc, strides=(1, 4), sigma=0.1)
+    warm = jnp.asarray(np.random.default_rng(0).normal(size=(2, 8, 3)), jnp.float32)
+    d = decide(planner, obs, goal, jax.random.PRNGKey(0), warm=(warm, warm))
+    assert not np.asarray(d.coarse_used).any()
+    np.testing.assert_array_equal(d.coarse.eps, warm)  # the next coarse plan starts from the same latent
+    np.testing.assert_array_equal(d.coarse.states, 0.0)
+    np.testing.assert_allclose(d.subgoal, goal)
+    # The dense plan is what planning to the goal at stride 1 gives, with the decision's own key.
+    _, k_dense = jax.random.split(jax.random.PRNGKey(0))
+    direct = plan(planner, obs, goal, jnp.ones(2, jnp.int32), k_dense, warm=warm, with_hierarchy=False)
+    np.testing.assert_allclose(d.dense.states, direct.states, rtol=1e-6)
+    # One far row is enough for the whole batch's coarse plan to be computed.
+    far = goal.at[0].set(jnp.array([3.0, 0.0]))  # 30 steps
+    d = decide(planner, obs, far, jax.random.PRNGKey(0), warm=(warm, warm))
+    np.testing.assert_array_equal(d.coarse_used, [True, False])
+    assert np.abs(np.asarray(d.coarse.states[0])).max() > 0.0
+
+
 def test_draw_is_distinct_rows_and_repeatable():
     obs = np.arange(200, dtype=np.float32).reshape(100, 2)
     drawn = nodes.draw(obs, 30, seed=1)
@@ -196,8 +220,10 @@ def test_a_goal_the_graph_does_not_reach_is_reported_as_no_route():
     planner = make(PM, {}, pc=pc, rc=rc, routing=routing, strides=(1, 4), sigma=0.0)
     d = decide(planner, obs, goal, jax.random.PRNGKey(0), to_goal=jnp.asarray(to_goal))
     assert float(d.route[0]) >= choice.NO_ROUTE and not bool(d.route_found[0])
-    # The coarse level then heads for the reachable waypoint the critic puts nearest the goal: [1, 0].
-    np.testing.assert_allclose(d.coarse.states[0, -1], [1.0, 0.0], atol=1e-6)
+    # The decision then heads for the reachable waypoint the critic puts nearest the goal: [1, 0] (5 steps away,
+    # within one dense window, so it is the dense level's subgoal directly).
+    np.testing.assert_allclose(d.subgoal[0], [1.0, 0.0], atol=1e-6)
+    assert not bool(d.coarse_used[0])
 
 
 def test_the_waypoint_graph_is_built_once_per_setting_and_critic(tiny_run, monkeypatch):

@@ -2,7 +2,7 @@
 
 import os
 
-from mcplanner import run_folder
+from mcplanner import configs, run_folder
 from mcplanner.cli.common import add_planner_overrides, command_line, planning_from_args, print_eval_summary
 from mcplanner.errors import UserError
 from mcplanner.evaluation.report import evaluate_runs
@@ -23,6 +23,13 @@ def add_parser(sub):
     p.add_argument('--eval-seed', type=int, default=0)
     p.add_argument('--out', default=None, help='output folder (default: FIRST_CHECKPOINT/eval)')
     add_planner_overrides(p)
+    p.add_argument(
+        '--planning',
+        default=None,
+        choices=configs.NAMED,
+        help="plan with this named config's planner and routing instead of the run's own "
+        '(paper: Alg. 2 as published, no routing); --set applies on top',
+    )
     p.add_argument('--no-progress', action='store_true')
     p.set_defaults(func=run)
 
@@ -53,6 +60,7 @@ def run(args):
         overrides,
         command_line(),
         show_progress=not args.no_progress,
+        planning=args.planning,
     )
     print_eval_summary(out, s)
     return 0

@@ -92,8 +92,11 @@ def run(args):
         f'decision latency: {q.latency_ms:.2f} ms (median of 10, N={pc.num_candidates}, K={len(pc.coarse_times)}, '
         f'r={pc.refine_steps}; coarse + dense level)'
     )
-    walls = int(geometry.in_wall(q.coarse).sum())
-    print(f'coarse stride {q.stride}; coarse keyframes in walls: {walls}/{len(q.coarse)}')
+    if q.coarse is None:
+        print(f'the target is within one dense window: no coarse plan needed (stride {q.stride})')
+    else:
+        walls = int(geometry.in_wall(q.coarse).sum())
+        print(f'coarse stride {q.stride}; coarse keyframes in walls: {walls}/{len(q.coarse)}')
     if q.route is None:
         print(
             'no route found: the waypoint graph connects no path from the start to the goal; the coarse level '
@@ -104,7 +107,7 @@ def run(args):
     if q.waypoints:
         print(
             f'routed through {q.waypoints} waypoints (routing built once in {q.build_seconds:.1f} s); '
-            f'coarse target {q.target[0]:.2f},{q.target[1]:.2f}'
+            f"the coarse level's target {q.target[0]:.2f},{q.target[1]:.2f}"
         )
     print(f'picture: {path}')
     return 0

@@ -205,9 +205,14 @@ def load(name, overrides=None, dataset=None):
     return apply_overrides(config, overrides or {})
 
 
-def planning_of(run_config, overrides=None):
+def planning_of(run_config, overrides=None, named=None):
     """The run's saved config with planning overrides applied: what a trained run plans with. Only planner.* and
-    routing.* keys are accepted; training settings are fixed by the checkpoint."""
+    routing.* keys are accepted; training settings are fixed by the checkpoint. `named` (e.g. 'paper', the
+    paper's Alg. 2 without routing) takes the planner and routing sections of that named config instead of the
+    run's own, before the overrides."""
+    if named is not None:
+        base = load(named)
+        run_config = dataclasses.replace(run_config, planner=base.planner, routing=base.routing)
     fixed = sorted(k for k in overrides or {} if k.partition('.')[0] not in PLANNING)
     if fixed:
         raise UserError(

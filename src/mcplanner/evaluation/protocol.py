@@ -47,9 +47,9 @@ def protocol_episodes(dataset, tasks, episodes_per_task, seed):
     return envs, resets, np.asarray(task_of)
 
 
-def evaluate(trained, tasks, episodes_per_task, seed, config=None, show_progress=True):
+def evaluate(trained, tasks, episodes_per_task, seed, config=None, show_progress=True, controller='model'):
     """Per-task success rates (%) and the raw episode log of one evaluation seed, planned with `config` (a
-    Config; default: the run's own)."""
+    Config; default: the run's own); `controller` as planners/closed_loop.run_episodes takes it."""
     t0 = time.time()  # the minutes include building the routing layer
     planner = make_planner(trained, config)
     envs, resets, task_of = protocol_episodes(trained.dataset, tasks, episodes_per_task, seed)

@@ -32,21 +32,30 @@ def train_minutes(workdir):
 
 
 def evaluate_runs(
-    workdirs, out_dir, tasks, episodes_per_task, eval_seed=0, overrides=None, command=None, show_progress=True
+    workdirs,
+    out_dir,
+    tasks,
+    episodes_per_task,
+    eval_seed=0,
+    overrides=None,
+    command=None,
+    show_progress=True,
+    planning=None,
 ):
-    """Evaluates each run (a training seed) under the protocol with its own planner and routing plus `overrides`
-    ('planner.KEY' / 'routing.KEY' -> value); writes results.json, table.md and plots under `out_dir`."""
-    runs, plots_made, planning = [], [], None
+    """Evaluates each run (a training seed) under the protocol with its own planner and routing (or those of the
+    named config `planning`) plus `overrides` ('planner.KEY' / 'routing.KEY' -> value); writes results.json,
+    table.md and plots under `out_dir`."""
+    runs, plots_made, settings = [], [], None
     for w_idx, workdir in enumerate(workdirs):
         trained = load_trained(workdir)
-        config = configs.planning_of(trained.config, overrides)
+        config = configs.planning_of(trained.config, overrides, planning)
         this = {**dataclasses.asdict(config.planner), 'routing': dataclasses.asdict(config.routing)}
-        if planning is not None and this != planning:
+        if settings is not None and this != settings:
             raise UserError(
                 f'{workdir} plans with other planner or routing settings than {workdirs[0]}; evaluate them '
                 'separately, or make them equal with --set'
             )
-        planning = this
+        settings = this
         result, log, task_of = evaluate(trained, tasks, episodes_per_task, eval_seed, config, show_progress)
         result['workdir'] = workdir
         result['train_seed'] = trained.config.train.seed
@@ -54,40 +63,39 @@ def evaluate_runs(
         result['checkpoint_step'] = trained.step
         runs.append(result)
         if w_idx == 0 and trained.dataset.startswith('pointmaze'):
-            env = make_eval_env(trained.dataset)
-            geometry = MazeGeometry.from_env(env)
-            env.close()
-            for task in tasks:
-                i = int(np.flatnonzero(task_of == task)[0])
-                path = os.path.join(out_dir, 'plots', f'task{task}.png')
-                fp = log.first_plan
-                plot_plan(
-                    path,
-                    geometry,
-                    log.paths[i][0],
-                    log.goals[i],
-                    coarse=fp['coarse'][i],
-                    dense=fp['dense'][i],
-                    executed=log.paths[i],
-                    title=f'{trained.dataset} task {task}: {"success" if log.success[i] else "failure"} '
-                    f'(coarse stride {int(fp["stride"][i])})',
-                )
-                plots_made.append(path)
-                rows = np.flatnonzero(task_of == task)
-                path = os.path.join(out_dir, 'plots', f'task{task}_episodes.png')
-                plot_episodes(
-                    path,
-                    geometry,
-                    [log.paths[r] for r in rows],
-                    log.goals[rows],
-                    log.success[rows],
-                    title=f'{trained.dataset} task {task}',
-                )
-                plots_made.append(path)
-    summary = summarize(runs, trained.dataset, trained.config.name, planning, eval_seed, episodes_per_task, command)
+            plots_made += maze_plots(out_dir, trained.dataset, tasks, log, task_of)
+    summary = summarize(runs, trained.dataset, trained.config.name, settings, eval_seed, episodes_per_task, command)
     write_summary(out_dir, summary)
     summary['plots'] = plots_made
     return summary
+
+
+def maze_plots(out_dir, dataset, tasks, log, task_of):
+    """Per task: the first episode's first decision over its executed path, and every episode's path. Returns
+    the PNG paths."""
+    env = make_eval_env(dataset)
+    geometry = MazeGeometry.from_env(env)
+    env.close()
+    made, fp = [], log.first_plan
+    for task in tasks:
+        rows = np.flatnonzero(task_of == task)
+        i = int(rows[0])
+        outcome = 'success' if log.success[i] else 'failure'
+        made.append(os.path.join(out_dir, 'plots', f'task{task}.png'))
+        plot_plan(
+            made[-1],
+            geometry,
+            log.paths[i][0],
+            log.goals[i],
+            coarse=fp['coarse'][i] if fp['coarse_used'][i] else None,
+            dense=fp['dense'][i],
+            executed=log.paths[i],
+            title=f'{dataset} task {task}: {outcome} (coarse stride {int(fp["stride"][i])})',
+        )
+        made.append(os.path.join(out_dir, 'plots', f'task{task}_episodes.png'))
+        paths = [log.paths[r] for r in rows]
+        plot_episodes(made[-1], geometry, paths, log.goals[rows], log.success[rows], title=f'{dataset} task {task}')
+    return made
 
 
 def summarize(runs, dataset, config_name, planner, eval_seed, episodes_per_task, command):

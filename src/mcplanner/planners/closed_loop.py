@@ -9,6 +9,11 @@ actions come out shorter than the data's (|a| 0.79 against 0.96 on PointMaze win
 agent moves slower than the expert it learned from. A gain > 1 restores the data's speed; 1.3 raises success on
 long routes (teleport, giant) and leaves large-navigate level (docs/RESULTS.md); the default stays 1 until every
 maze is measured with it.
+
+controller='line' (PointMaze only, where the action is a velocity) is the control row that measures the model's
+share of the routed planner: the decisions are the same, but each step executes the unit vector from the agent's
+xy toward the dense level's target (Decision.subgoal) instead of the model's action, so the GCTM's output is never
+executed.
 """
 
 import dataclasses
@@ -20,6 +25,8 @@ from tqdm import tqdm
 
 from mcplanner.planners import routing as routing_lib
 from mcplanner.planners.decision import decide
+
+CONTROLLERS = ('model', 'line')  # the model's planned actions; a straight line toward the target (PointMaze)
 
 
 @dataclasses.dataclass
@@ -59,11 +66,19 @@ class _Batch:
         self.length = np.zeros(e, np.int64)
         self.paths = [[o.copy()] for o in self.obs]
         self.actions, self.warm, self.first_plan = None, None, None
+        self.targets = np.zeros_like(self.obs)  # [E, obs] raw: the dense level's target of the last decision
 
-    def step(self, k, gain):
-        """Every running env executes action k of its plan (times `gain`, clipped to the action box)."""
+    def action(self, i, k, gain, controller):
+        if controller == 'line':
+            direction = self.targets[i, :2] - self.obs[i, :2]
+            return (direction / max(float(np.linalg.norm(direction)), 1e-6)).astype(np.float32)
+        return np.clip(gain * self.actions[i, k], -1.0, 1.0)
+
+    def step(self, k, gain, controller='model'):
+        """Every running env executes action k of its plan (times `gain`, clipped to the action box), or with
+        controller 'line' the unit vector toward its target."""
         for i in np.flatnonzero(self.active):
-            ob, _, terminated, truncated, info = self.envs[i].step(np.clip(gain * self.actions[i, k], -1.0, 1.0))
+            ob, _, terminated, truncated, info = self.envs[i].step(self.action(i, k, gain, controller))
             self.obs[i] = ob
             self.paths[i].append(ob.copy())
             self.length[i] += 1
@@ -93,6 +108,7 @@ def _decide(planner, batch, to_goal, key):
         batch.warm[1][live] = np.asarray(d.dense.eps)[: len(live)]
     batch.actions = np.zeros((len(batch.envs),) + d.dense.actions.shape[1:], np.float32)
     batch.actions[live] = np.asarray(batch.norm.denorm_act(np.asarray(d.dense.actions)))[: len(live)]
+    batch.targets[live] = batch.norm.denorm_obs(np.asarray(d.subgoal))[: len(live)]
     if batch.first_plan is None:
         batch.first_plan = {
             'dense': batch.norm.denorm_obs(np.asarray(d.dense.states)),
@@ -100,12 +116,15 @@ def _decide(planner, batch, to_goal, key):
             'coarse': batch.norm.denorm_obs(np.asarray(d.coarse.states)),
             'subgoal': batch.norm.denorm_obs(np.asarray(d.subgoal)),
             'stride': np.asarray(d.stride),
+            'coarse_used': np.asarray(d.coarse_used),
         }
 
 
-def run_episodes(envs, reset_kwargs, planner, normalizer, rng, max_steps, show_progress=True):
+def run_episodes(envs, reset_kwargs, planner, normalizer, rng, max_steps, show_progress=True, controller='model'):
     """Resets the envs with `reset_kwargs` and runs them to the end of their episodes with `planner`
-    (planners/planner.Planner) -> EpisodeLog."""
+    (planners/planner.Planner) -> EpisodeLog. `controller`: one of CONTROLLERS (see the module's docstring)."""
+    if controller not in CONTROLLERS:
+        raise ValueError(f'controller must be one of {CONTROLLERS}, got {controller!r}')
     batch = _Batch(envs, reset_kwargs, normalizer)
     t0 = time.perf_counter()
     to_goal = routing_lib.to_goals(planner, batch.goal_n)  # fixed per episode: once per batch of goals
@@ -122,7 +141,7 @@ def run_episodes(envs, reset_kwargs, planner, normalizer, rng, max_steps, show_p
             _decide(planner, batch, to_goal, key)
             plan_seconds += time.perf_counter() - t0
             calls += 1
-        batch.step(k, gain)
+        batch.step(k, gain, controller)
         bar.update(1)
         bar.set_postfix(active=int(batch.active.sum()), success=int(batch.success.sum()))
     bar.close()

@@ -3,7 +3,8 @@
 The critic's value V(s, g) gives an estimate d of the steps to the goal. The coarse level plans to the goal at the
 smallest trained stride k whose window spans d ((H - 1) k >= d), so the plan's duration matches the distance;
 its keyframe about one dense window ahead becomes the subgoal. The dense level plans at stride 1 from the current
-state to that subgoal (or straight to the goal when it is within one dense window); its actions are executed.
+state to that subgoal (or straight to the target when it is within one dense window: then the coarse plan is not
+computed unless another row of the batch needs it); its actions are executed.
 With routing (routing.waypoints > 0), a goal beyond routing.reach steps is replaced, for this decision, by the
 waypoint that planners/routing/target.py picks.
 """
@@ -15,7 +16,7 @@ import jax
 import jax.numpy as jnp
 
 from mcplanner.networks.critic import steps_to_goal
-from mcplanner.planners.mcplanner import plan
+from mcplanner.planners.mcplanner import Plan, plan
 from mcplanner.planners.routing import target as target_lib
 
 
@@ -26,6 +27,7 @@ class Decision(NamedTuple):
     subgoal: jax.Array  # [B, obs]
     route: jax.Array  # [B] estimated steps from the state to the goal (through the waypoint graph, with one)
     route_found: jax.Array  # [B] bool: False where the waypoint graph connects no path from the state to the goal
+    coarse_used: jax.Array  # [B] bool: the subgoal came from the coarse plan (False: the target was within reach)
 
 
 def choose_stride(distance, strides, horizon):
@@ -61,6 +63,35 @@ def coarse_target(planner, obs, goal, to_goal):
     return choice.target, choice.distance, choice.route, choice.route < target_lib.NO_ROUTE
 
 
+def skipped_plan(planner, b, warm):
+    """The coarse Plan of a decision whose batch does not use it: zeros, and the latent `warm` [B, H, D] carried
+    over (zeros without one), so that the next decision that plans the coarse level starts from it."""
+    pm, pc = planner.model, planner.config
+    d, h, k = pm.obs_dim + pm.act_dim, pm.horizon, len(pc.coarse_times)
+    z = jnp.zeros((b,), jnp.float32)
+    return Plan(
+        states=jnp.zeros((b, h, pm.obs_dim), jnp.float32),
+        actions=jnp.zeros((b, h, pm.act_dim), jnp.float32),
+        coarse_states=jnp.zeros((b, k, h, pm.obs_dim), jnp.float32),
+        score=z,
+        terminal_error=z,
+        value=z,
+        candidate_scores=jnp.zeros((b, pc.num_candidates), jnp.float32),
+        eps=jnp.zeros((b, h, d), jnp.float32) if warm is None else warm,
+    )
+
+
+def coarse_plan(planner, obs, target, stride, rng, warm, needed):
+    """The coarse level's Plan, computed only where some row of the batch needs it (`needed` [B] bool): with the
+    routing layer the target is nearly always within one dense window, and the coarse plan would be discarded."""
+    b = obs.shape[0]
+    return jax.lax.cond(
+        jnp.any(needed),
+        lambda: plan(planner, obs, target, stride, rng, warm=warm),
+        lambda: skipped_plan(planner, b, warm),
+    )
+
+
 @functools.partial(jax.jit, static_argnames=('force_stride',))
 def decide(planner, obs, goal, rng, *, to_goal=None, warm=None, force_stride=None):
     """obs, goal [B, obs] normalized -> Decision. `to_goal` [B, W]: the waypoints' graph distances to each goal
@@ -78,10 +109,9 @@ def decide(planner, obs, goal, rng, *, to_goal=None, warm=None, force_stride=Non
     # The keyframe about one dense window ahead: index ceil((H - 1) / k), at most the last one.
     j = jnp.minimum(jnp.ceil(dense_span / stride).astype(jnp.int32), pm.horizon - 1)
     warm_coarse, warm_dense = (None, None) if warm is None else warm
-    coarse = plan(planner, obs, target, stride, k_coarse, warm=warm_coarse)
-    subgoal = coarse.states[jnp.arange(obs.shape[0]), j]
     near = (stride <= 1) | (distance <= dense_span)
-    subgoal = jnp.where(near[:, None], target, subgoal)
+    coarse = coarse_plan(planner, obs, target, stride, k_coarse, warm_coarse, ~near)
+    subgoal = jnp.where(near[:, None], target, coarse.states[jnp.arange(obs.shape[0]), j])
     progress_at = min(pc.replan_every, pm.horizon - 1) if pc.dense_value == 'progress' else 0
     dense = plan(
         planner,
@@ -93,4 +123,4 @@ def decide(planner, obs, goal, rng, *, to_goal=None, warm=None, force_stride=Non
         progress_at=progress_at,
         with_hierarchy=False,
     )
-    return Decision(dense, coarse, stride, subgoal, route, found)
+    return Decision(dense, coarse, stride, subgoal, route, found, ~near)

@@ -7,16 +7,16 @@ import jax
 import numpy as np
 
 from mcplanner.planners import routing as routing_lib
-from mcplanner.planners.decision import decide
+from mcplanner.planners.decision import coarse_target, decide
 from mcplanner.planners.planner import make_planner
 from mcplanner.planners.routing.target import NO_ROUTE
 
 
 @dataclasses.dataclass
 class QueryResult:
-    coarse: np.ndarray  # [H, obs] the coarse plan's states (raw units)
+    coarse: np.ndarray | None  # [H, obs] the coarse plan's states (raw units); None where it was not needed
     dense: np.ndarray  # [H, obs] the dense plan's states (raw units)
-    target: np.ndarray  # [obs] the coarse level's target: the goal, or the waypoint routed through
+    target: np.ndarray  # [obs] the coarse level's target: the goal, or the waypoint routed through (raw units)
     stride: int  # the coarse stride
     route: float | None  # estimated steps to the goal; None where the waypoint graph connects no path
     latency_ms: float  # median decision latency after compilation
@@ -45,11 +45,11 @@ def plan_query(trained, config, start, goal, seed=0, force_stride=None, repeats=
         times.append(time.perf_counter() - t)
     d = call(key)
     route = float(d.route[0])
-    coarse = norm.denorm_obs(np.asarray(d.coarse.states[0]))
+    target = norm.denorm_obs(np.asarray(coarse_target(planner, s, g, to_goal)[0][0]))
     return QueryResult(
-        coarse=coarse,
+        coarse=norm.denorm_obs(np.asarray(d.coarse.states[0])) if bool(d.coarse_used[0]) else None,
         dense=norm.denorm_obs(np.asarray(d.dense.states[0])),
-        target=coarse[-1],
+        target=target,
         stride=int(d.stride[0]),
         route=route if bool(d.route_found[0]) and route < NO_ROUTE else None,
         latency_ms=1000 * float(np.median(times)),
