@@ -95,6 +95,16 @@ def test_the_line_controller_executes_the_unit_vector_toward_the_target(tiny_run
         closed_loop.run_episodes([env], [{}], make_planner(trained), trained.normalizer, None, 3, False, 'oracle')
 
 
+def test_the_protocol_executes_the_controller_it_is_given(tiny_run):
+    from mcplanner.evaluation.protocol import evaluate
+
+    trained = load_trained(tiny_run)
+    _, model, _ = evaluate(trained, (1,), 1, 0, show_progress=False)
+    _, line, _ = evaluate(trained, (1,), 1, 0, show_progress=False, controller='line')
+    np.testing.assert_array_equal(model.paths[0][0], line.paths[0][0])  # the same episode
+    assert not np.allclose(model.paths[0][1], line.paths[0][1])  # the first executed action differs
+
+
 def test_eval_smoke_writes_results_and_plots(tiny_run, tmp_path):
     out = str(tmp_path / 'eval')
     s = evaluate_runs([tiny_run], out, (1, 2), 1, eval_seed=0, show_progress=False)

@@ -27,10 +27,11 @@ def make_eval_env(dataset):
     return gymnasium.make(spec.env_name)
 
 
-def run_planned_episodes(planner, trained, envs, resets, seed, max_steps, show_progress=True):
+def run_planned_episodes(planner, trained, envs, resets, seed, max_steps, show_progress=True, controller='model'):
     """`planner` in closed loop on `envs` (reset with `resets`); closes the envs and returns the EpisodeLog."""
     np.random.seed(seed)  # the maze env draws its start/goal noise from numpy's global RNG
-    log = run_episodes(envs, resets, planner, trained.normalizer, jax.random.PRNGKey(seed), max_steps, show_progress)
+    key = jax.random.PRNGKey(seed)
+    log = run_episodes(envs, resets, planner, trained.normalizer, key, max_steps, show_progress, controller)
     for env in envs:
         env.close()
     return log
@@ -53,9 +54,8 @@ def evaluate(trained, tasks, episodes_per_task, seed, config=None, show_progress
     t0 = time.time()  # the minutes include building the routing layer
     planner = make_planner(trained, config)
     envs, resets, task_of = protocol_episodes(trained.dataset, tasks, episodes_per_task, seed)
-    log = run_planned_episodes(
-        planner, trained, envs, resets, seed, get_spec(trained.dataset).eval_max_steps, show_progress
-    )
+    limit = get_spec(trained.dataset).eval_max_steps
+    log = run_planned_episodes(planner, trained, envs, resets, seed, limit, show_progress, controller)
     per_task = {f'task{t}': percent(100.0 * log.success[task_of == t].mean()) for t in tasks}
     result = {
         'per_task_success': per_task,

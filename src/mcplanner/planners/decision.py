@@ -82,7 +82,7 @@ def skipped_plan(planner, b, warm):
 
 
 def coarse_plan(planner, obs, target, stride, rng, warm, needed):
-    """The coarse level's Plan, computed only where some row of the batch needs it (`needed` [B] bool): with the
+    """The coarse level's Plan, computed only when some row of the batch needs it (`needed` [B] bool): with the
     routing layer the target is nearly always within one dense window, and the coarse plan would be discarded."""
     b = obs.shape[0]
     return jax.lax.cond(
