@@ -1,5 +1,5 @@
 """Merge evaluations of different training seeds, run as separate `mcplanner eval` calls (side by side, or
-in different sessions), into the one multi-seed results.json that `mcplanner eval --checkpoint A B` writes.
+at different times), into the one multi-seed results.json that `mcplanner eval --checkpoint A B` writes.
 
 Only evaluations under the same protocol merge: same dataset, tasks, episodes per task, evaluation seed,
 named config and planner settings, and no training seed twice."""
