@@ -43,7 +43,7 @@ def _fake_decide(h, actions=None):
         z = jax.numpy.zeros(b)
         p = Plan(jax.numpy.zeros((b, h, 2)), acts, jax.numpy.zeros((b, 5, h, 2)), z, z, z, z[:, None], z[:, None, None])
         yes = jax.numpy.ones(b, bool)
-        return Decision(p, p, jax.numpy.ones(b, jax.numpy.int32), goal, z, yes, ~yes)
+        return Decision(p, p, jax.numpy.ones(b, jax.numpy.int32), goal, goal, z, yes, ~yes)
 
     return fake
 

@@ -180,9 +180,8 @@ def apply_overrides(config, overrides):
     return dataclasses.replace(config, **sections)
 
 
-def presets(name, dataset):
-    """The overrides that config `name` applies to `dataset` (its "presets": pattern -> overrides, in order)."""
-    data = _read(name)
+def _presets(data, dataset):
+    """The overrides a named config's JSON `data` applies to `dataset` ("presets": pattern -> overrides, in order)."""
     out = {}
     for pattern, values in data.get('presets', {}).items():
         if fnmatch.fnmatch(dataset, pattern):
@@ -198,10 +197,11 @@ def _read(name):
 
 def load(name, overrides=None, dataset=None):
     """A named config, with its presets for `dataset` (when given), then `overrides` ('section.field' -> value)."""
-    flat = {k: v for k, v in _read(name).items() if not k.startswith('_') and k != 'presets'}
+    data = _read(name)
+    flat = {k: v for k, v in data.items() if not k.startswith('_') and k != 'presets'}
     config = apply_overrides(Config(name=name), flat)
     if dataset is not None:
-        config = apply_overrides(config, presets(name, dataset))
+        config = apply_overrides(config, _presets(data, dataset))
     return apply_overrides(config, overrides or {})
 
 

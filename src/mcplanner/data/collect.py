@@ -9,10 +9,11 @@ import gymnasium
 import numpy as np
 
 from mcplanner.data.maze_geometry import MazeGeometry
+from mcplanner.data.registry import MAZE_FAMILIES
 
 
 def _make_env(spec):
-    if spec.family in ('pointmaze', 'antmaze'):
+    if spec.family in MAZE_FAMILIES:
         import ogbench.locomaze  # noqa: F401  (registers the envs)
 
         return gymnasium.make(spec.env_name, terminate_at_goal=False, max_episode_steps=spec.episode_steps)
@@ -163,7 +164,7 @@ def collect(spec, train_episodes, seed, progress=None, expert_action=None):
     rng = np.random.default_rng(seed)
     env = _make_env(spec)
     env.reset(seed=seed)
-    if spec.family in ('pointmaze', 'antmaze'):
+    if spec.family in MAZE_FAMILIES:
         if spec.family == 'antmaze' and expert_action is None:
             raise ValueError(f'{spec.name} needs expert_action, the trained ant expert')
         act = point_oracle_action if spec.family == 'pointmaze' else expert_action

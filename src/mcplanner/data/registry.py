@@ -86,6 +86,7 @@ DATASETS = {spec.name: spec for spec in _maze_specs() + _maze_specs('ant', 0.2) 
 
 # Families whose actions come from a trained expert (`mcplanner expert train`), not a scripted oracle.
 EXPERT_FAMILIES = {'antmaze': 'ant'}
+MAZE_FAMILIES = ('pointmaze', 'antmaze')  # locomaze envs: the first two state dimensions are xy in a maze
 
 
 def get_spec(name):

@@ -7,7 +7,7 @@ import gymnasium
 import jax
 import numpy as np
 
-from mcplanner.data.registry import get_spec
+from mcplanner.data.registry import MAZE_FAMILIES, get_spec
 from mcplanner.planners.closed_loop import run_episodes
 from mcplanner.planners.planner import make_planner
 
@@ -20,7 +20,7 @@ def percent(x):
 
 def make_eval_env(dataset):
     spec = get_spec(dataset)
-    if spec.family in ('pointmaze', 'antmaze'):
+    if spec.family in MAZE_FAMILIES:
         import ogbench.locomaze  # noqa: F401
     else:
         import ogbench.manipspace  # noqa: F401

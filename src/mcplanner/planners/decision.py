@@ -24,7 +24,8 @@ class Decision(NamedTuple):
     dense: object  # Plan at stride 1, from the state to the subgoal: its actions are executed
     coarse: object  # Plan at `stride`, from the state to the goal or its waypoint
     stride: jax.Array  # [B] int32
-    subgoal: jax.Array  # [B, obs]
+    subgoal: jax.Array  # [B, obs] the dense level's target
+    target: jax.Array  # [B, obs] the coarse level's target: the goal, or the waypoint routing picked
     route: jax.Array  # [B] estimated steps from the state to the goal (through the waypoint graph, with one)
     route_found: jax.Array  # [B] bool: False where the waypoint graph connects no path from the state to the goal
     coarse_used: jax.Array  # [B] bool: the subgoal came from the coarse plan (False: the target was within reach)
@@ -123,4 +124,4 @@ def decide(planner, obs, goal, rng, *, to_goal=None, warm=None, force_stride=Non
         progress_at=progress_at,
         with_hierarchy=False,
     )
-    return Decision(dense, coarse, stride, subgoal, route, found, ~near)
+    return Decision(dense, coarse, stride, subgoal, target, route, found, ~near)

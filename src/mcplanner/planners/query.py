@@ -7,9 +7,8 @@ import jax
 import numpy as np
 
 from mcplanner.planners import routing as routing_lib
-from mcplanner.planners.decision import coarse_target, decide
+from mcplanner.planners.decision import decide
 from mcplanner.planners.planner import make_planner
-from mcplanner.planners.routing.target import NO_ROUTE
 
 
 @dataclasses.dataclass
@@ -44,14 +43,12 @@ def plan_query(trained, config, start, goal, seed=0, force_stride=None, repeats=
         jax.block_until_ready(call(jax.random.fold_in(key, i)))
         times.append(time.perf_counter() - t)
     d = call(key)
-    route = float(d.route[0])
-    target = norm.denorm_obs(np.asarray(coarse_target(planner, s, g, to_goal)[0][0]))
     return QueryResult(
         coarse=norm.denorm_obs(np.asarray(d.coarse.states[0])) if bool(d.coarse_used[0]) else None,
         dense=norm.denorm_obs(np.asarray(d.dense.states[0])),
-        target=target,
+        target=norm.denorm_obs(np.asarray(d.target[0])),
         stride=int(d.stride[0]),
-        route=route if bool(d.route_found[0]) and route < NO_ROUTE else None,
+        route=float(d.route[0]) if bool(d.route_found[0]) else None,
         latency_ms=1000 * float(np.median(times)),
         build_seconds=build_seconds,
         waypoints=0 if planner.routing.waypoints is None else int(planner.routing.waypoints.shape[0]),

@@ -131,19 +131,19 @@ def train(
         return _critic_only(config, dataset, workdir, data, show_progress)
     mngr = checkpoint.manager(run_folder.path(workdir, run_folder.CHECKPOINTS), keep=config.train.keep_checkpoints)
     stats, resuming = _start(config, dataset, workdir, data, mngr, resume)
+    start_step = int(mngr.latest_step()) if resuming else 0
+    end = config.train.steps if stop_after is None else min(config.train.steps, start_step + stop_after)
+    done = read_json(os.path.join(workdir, f'train_summary_{end}.json')) if start_step >= end else None
+    if done is not None:  # --resume on a finished run: nothing to do, and its summary stays as it was
+        return done
     critic_summary = {}
     if config.critic.enabled and not critic_alongside(config):
         normalizer = data.windows.normalizer
         critic_summary = train_critic(config, data.observations, data.terminals, normalizer, workdir, show_progress)
     gctm = make_gctm(config.model, data.obs_dim, data.obs_dim + data.act_dim, stats)
     state, tx = init_state(config, gctm, data.obs_dim, data.act_dim)
-    start_step = 0
     if resuming:
-        state, _, start_step = checkpoint.restore(mngr, state, None)
-    end = config.train.steps if stop_after is None else min(config.train.steps, start_step + stop_after)
-    done = read_json(os.path.join(workdir, f'train_summary_{end}.json')) if start_step >= end else None
-    if done is not None:  # --resume on a finished run: nothing to do, and its summary stays as it was
-        return done
+        state, _, _ = checkpoint.restore(mngr, state, start_step)
     write_json(run_folder.path(workdir, run_folder.CONFIG), {**config.to_dict(), 'dataset': dataset})
     loop = _Loop(config, workdir, data, gctm, tx, mngr, _record(config, dataset, dataset_dir, data, stats))
     loop.minutes_before = _minutes_before(workdir, resuming, start_step)

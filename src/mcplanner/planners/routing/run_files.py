@@ -19,11 +19,9 @@ import numpy as np
 
 from mcplanner import run_folder
 from mcplanner.data import files
-from mcplanner.data.registry import get_spec
+from mcplanner.data.registry import MAZE_FAMILIES, get_spec
 from mcplanner.planners.routing import hazards, nodes, sight, step_scale
 from mcplanner.storage import read_npz, write_npz
-
-MAZES = ('pointmaze', 'antmaze')  # families whose first two state dimensions are a position in a maze
 
 
 class RunFiles:
@@ -57,7 +55,7 @@ class RunFiles:
         def make():
             obs, _ = self._data()
             if draw == 'cover':
-                dims = 2 if get_spec(self.dataset).family in MAZES else None  # the agent's xy in a maze
+                dims = 2 if get_spec(self.dataset).family in MAZE_FAMILIES else None  # the agent's xy in a maze
                 return {'states': nodes.cover(obs, nodes.COUNT, self.seed, dims=dims)}
             return {'states': nodes.draw(obs, nodes.COUNT, self.seed)}
 
