@@ -8,6 +8,7 @@ import jax
 import numpy as np
 import pytest
 
+from mcplanner.evaluation import progress
 from mcplanner.evaluation.report import evaluate_runs
 from mcplanner.planners import closed_loop
 from mcplanner.planners.decision import Decision
@@ -64,6 +65,42 @@ def test_success_counted_as_env_reports(tiny_run, monkeypatch):
     np.testing.assert_array_equal(log.length, [5, 20, 20, 20])
 
 
+def test_a_killed_run_resumes_with_the_episodes_it_finished(tiny_run, tmp_path):
+    """The first episode ends at step 3, and the run is killed there; the rerun with the stored episode leaves
+    that env unstepped, runs the other two to their ends, and returns the stored record for the first."""
+    trained = load_trained(tiny_run)
+    planner = make_planner(trained)
+    path = str(tmp_path / 'episodes.npz')
+    store = progress.EpisodeStore(path, every_s=0.0)
+
+    class Killed(Exception):
+        pass
+
+    def add_then_die(records):
+        store.add(records)
+        raise Killed
+
+    scripts = ((3, 20), (None, 12), (7, 20))
+
+    def run(envs, **kw):
+        key = jax.random.PRNGKey(0)
+        return closed_loop.run_episodes(envs, [{}] * 3, planner, trained.normalizer, key, 20, False, **kw)
+
+    with pytest.raises(Killed):
+        run([ScriptedEnv(*s) for s in scripts], on_finish=add_then_die)
+    saved = progress.EpisodeStore(path)  # as a new process reads it
+    assert list(saved.episodes) == [0]
+    envs = [ScriptedEnv(*s) for s in scripts]
+    log = run(envs, finished=dict(saved.episodes), on_finish=saved.add)
+    assert not hasattr(envs[0], 'actions') and len(envs[1].actions) == 12  # the finished env is not stepped
+    np.testing.assert_array_equal(log.success, [True, False, True])
+    np.testing.assert_array_equal(log.length, [3, 12, 7])
+    assert sorted(saved.episodes) == [0, 1, 2]
+    for key in closed_loop.FIRST_PLAN:
+        np.testing.assert_array_equal(log.first_plan[key][0], saved.episodes[0][f'first_{key}'])
+    assert log.first_plan['dense'][1].any()  # the rerun's envs keep their own first decisions
+
+
 def test_action_gain_scales_then_clips_the_planned_actions(tiny_run, monkeypatch):
     trained = load_trained(tiny_run)
     h = trained.config.model.horizon
@@ -105,6 +142,19 @@ def test_the_protocol_executes_the_controller_it_is_given(tiny_run):
     assert not np.allclose(model.paths[0][1], line.paths[0][1])  # the first executed action differs
 
 
+def test_the_same_evaluation_again_reads_its_finished_episodes(tiny_run, tmp_path):
+    from mcplanner.evaluation.protocol import evaluate
+
+    trained = load_trained(tiny_run)
+    first, _, _ = evaluate(trained, (1,), 1, 0, show_progress=False, progress_dir=str(tmp_path))
+    again, log, _ = evaluate(trained, (1,), 1, 0, show_progress=False, progress_dir=str(tmp_path))
+    assert first['progress_file'] == again['progress_file'] and os.path.exists(first['progress_file'])
+    assert (first['episodes_resumed'], again['episodes_resumed'], again['planner_calls']) == (0, 1, 0)
+    assert again['episode_length'] == first['episode_length'] and again['per_task_success'] == first['per_task_success']
+    other, _, _ = evaluate(trained, (1,), 1, 1, show_progress=False, progress_dir=str(tmp_path))
+    assert other['episodes_resumed'] == 0  # another seed is another evaluation
+
+
 def test_eval_smoke_writes_results_and_plots(tiny_run, tmp_path):
     out = str(tmp_path / 'eval')
     s = evaluate_runs([tiny_run], out, (1, 2), 1, eval_seed=0, show_progress=False)
@@ -115,6 +165,7 @@ def test_eval_smoke_writes_results_and_plots(tiny_run, tmp_path):
     run = r['runs'][0]
     assert len(run['episode_success']) == len(run['episode_length']) == 2  # per episode, in protocol order
     assert np.mean(run['episode_length']) == run['mean_length']
+    assert run['episodes_resumed'] == 0 and os.listdir(os.path.join(out, 'progress')) == []  # removed once written
     for name in ('task1.png', 'task1_episodes.png', 'task2_episodes.png', 'success.png'):
         assert os.path.exists(os.path.join(out, 'plots', name)), name
     assert s['paper_mcplanner'] == 86

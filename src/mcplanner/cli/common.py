@@ -25,6 +25,31 @@ def add_planner_overrides(p):
     )
 
 
+def add_device_args(p, multi_host=False):
+    p.add_argument(
+        '--devices',
+        type=int,
+        default=0,
+        help='devices that share each batch, data-parallel over a jax.sharding mesh (default 0: all visible)',
+    )
+    if not multi_host:
+        return
+    g = p.add_argument_group('several machines (jax.distributed; start the same command on every host)')
+    g.add_argument('--coordinator', default=None, metavar='HOST:PORT', help="process 0's address")
+    g.add_argument('--num-processes', type=int, default=None)
+    g.add_argument('--process-id', type=int, default=None)
+    g.add_argument(
+        '--distributed', action='store_true', help='jax.distributed.initialize() with what the cluster provides'
+    )
+
+
+def init_devices(args):
+    """jax.distributed for --coordinator/--distributed (add_device_args); a no-op on one machine."""
+    from mcplanner import sharding
+
+    sharding.initialize(args.coordinator, args.num_processes, args.process_id, auto=args.distributed)
+
+
 def planning_from_args(args, run_config):
     """(the Config a trained run plans with, the overrides) for --set (add_planner_overrides); training keys
     are refused."""

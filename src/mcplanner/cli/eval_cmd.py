@@ -3,7 +3,13 @@
 import os
 
 from mcplanner import configs, run_folder
-from mcplanner.cli.common import add_planner_overrides, command_line, planning_from_args, print_eval_summary
+from mcplanner.cli.common import (
+    add_device_args,
+    add_planner_overrides,
+    command_line,
+    planning_from_args,
+    print_eval_summary,
+)
 from mcplanner.errors import UserError
 from mcplanner.evaluation.report import evaluate_runs
 
@@ -14,7 +20,8 @@ def add_parser(sub):
         help='evaluate trained runs under the OGBench protocol',
         description='Tasks 1-5, 50 episodes each by default, success as the env reports it. Several '
         '--checkpoint dirs (training seeds) give mean +- std. Each run plans with the planner and routing it '
-        'trained with (RUN/config.json), plus --set. Writes results.json, table.md, plots/.',
+        'trained with (RUN/config.json), plus --set. Writes results.json, table.md, plots/. A killed '
+        'evaluation resumes with the episodes it finished when the same command is run again.',
     )
     p.add_argument('dataset')
     p.add_argument('--checkpoint', nargs='+', required=True, metavar='DIR', help='run folder(s) from `mcplanner train`')
@@ -30,11 +37,13 @@ def add_parser(sub):
         help="plan with this named config's planner and routing instead of the run's own "
         '(paper: Alg. 2 as published, no routing); --set applies on top',
     )
+    add_device_args(p)
     p.add_argument('--no-progress', action='store_true')
     p.set_defaults(func=run)
 
 
 def run(args):
+    from mcplanner import sharding
     from mcplanner.training.components import load_trained
 
     for d in args.checkpoint:
@@ -61,6 +70,7 @@ def run(args):
         command_line(),
         show_progress=not args.no_progress,
         planning=args.planning,
+        mesh=sharding.make_mesh(args.devices),
     )
     print_eval_summary(out, s)
     return 0

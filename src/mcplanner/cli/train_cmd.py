@@ -3,7 +3,14 @@
 import dataclasses
 import json
 
-from mcplanner.cli.common import add_config_args, command_line, config_from_args, default_workdir
+from mcplanner.cli.common import (
+    add_config_args,
+    add_device_args,
+    command_line,
+    config_from_args,
+    default_workdir,
+    init_devices,
+)
 from mcplanner.training.loop import train
 
 
@@ -26,11 +33,13 @@ def add_parser(sub):
         action='store_true',
         help='train only the critic (its own phase, into WORKDIR/critic), e.g. for a run trained without one',
     )
+    add_device_args(p, multi_host=True)
     p.add_argument('--no-progress', action='store_true')
     p.set_defaults(func=run)
 
 
 def run(args):
+    init_devices(args)
     config = config_from_args(args, args.dataset)
     if args.seed is not None:
         config = dataclasses.replace(config, train=dataclasses.replace(config.train, seed=args.seed))
@@ -44,6 +53,7 @@ def run(args):
         show_progress=not args.no_progress,
         tensorboard=args.tensorboard,
         critic_only=args.critic_only,
+        devices=args.devices,
     )
     summary['command'] = command_line()
     print(json.dumps(summary, indent=2))

@@ -1,6 +1,9 @@
 """OGBench's evaluation protocol: tasks 1-5, `episodes_per_task` episodes each, success as the env reports it,
-the env's own time limit; all episodes of all tasks run as one batch of envs."""
+the env's own time limit; all episodes of all tasks run as one batch of envs (split over a device mesh, with
+finished episodes kept on disk for a resumed evaluation: evaluation/progress.py)."""
 
+import dataclasses
+import os
 import time
 
 import gymnasium
@@ -8,6 +11,7 @@ import jax
 import numpy as np
 
 from mcplanner.data.registry import MAZE_FAMILIES, get_spec
+from mcplanner.evaluation import progress
 from mcplanner.planners.closed_loop import run_episodes
 from mcplanner.planners.planner import make_planner
 
@@ -27,11 +31,28 @@ def make_eval_env(dataset):
     return gymnasium.make(spec.env_name)
 
 
-def run_planned_episodes(planner, trained, envs, resets, seed, max_steps, show_progress=True, controller='model'):
-    """`planner` in closed loop on `envs` (reset with `resets`); closes the envs and returns the EpisodeLog."""
+def run_planned_episodes(
+    planner, trained, envs, resets, seed, max_steps, show_progress=True, controller='model', mesh=None, store=None
+):
+    """`planner` in closed loop on `envs` (reset with `resets`); closes the envs and returns the EpisodeLog.
+    `store` (progress.EpisodeStore): its episodes are not run again, and each episode that ends is added."""
     np.random.seed(seed)  # the maze env draws its start/goal noise from numpy's global RNG
     key = jax.random.PRNGKey(seed)
-    log = run_episodes(envs, resets, planner, trained.normalizer, key, max_steps, show_progress, controller)
+    log = run_episodes(
+        envs,
+        resets,
+        planner,
+        trained.normalizer,
+        key,
+        max_steps,
+        show_progress,
+        controller,
+        mesh=mesh,
+        finished=None if store is None else dict(store.episodes),
+        on_finish=None if store is None else store.add,
+    )
+    if store is not None:
+        store.flush()
     for env in envs:
         env.close()
     return log
@@ -48,14 +69,41 @@ def protocol_episodes(dataset, tasks, episodes_per_task, seed):
     return envs, resets, np.asarray(task_of)
 
 
-def evaluate(trained, tasks, episodes_per_task, seed, config=None, show_progress=True, controller='model'):
+def evaluate(
+    trained,
+    tasks,
+    episodes_per_task,
+    seed,
+    config=None,
+    show_progress=True,
+    controller='model',
+    mesh=None,
+    progress_dir=None,
+):
     """Per-task success rates (%) and the raw episode log of one evaluation seed, planned with `config` (a
-    Config; default: the run's own); `controller` as planners/closed_loop.run_episodes takes it."""
+    Config; default: the run's own); `controller` as planners/closed_loop.run_episodes takes it. `mesh`: the
+    devices each decision's rows are split over. `progress_dir`: where finished episodes are kept until the
+    caller has written the results (then `result['progress_file']` names the file to delete)."""
     t0 = time.time()  # the minutes include building the routing layer
+    config = config or trained.config
     planner = make_planner(trained, config)
     envs, resets, task_of = protocol_episodes(trained.dataset, tasks, episodes_per_task, seed)
     limit = get_spec(trained.dataset).eval_max_steps
-    log = run_planned_episodes(planner, trained, envs, resets, seed, limit, show_progress, controller)
+    store = None
+    if progress_dir is not None:
+        name = progress.key_of(
+            workdir=os.path.abspath(trained.workdir),
+            step=trained.step,
+            planner=dataclasses.asdict(config.planner),
+            routing=dataclasses.asdict(config.routing),
+            tasks=list(tasks),
+            episodes=episodes_per_task,
+            seed=seed,
+            controller=controller,
+        )
+        store = progress.EpisodeStore(os.path.join(progress_dir, f'episodes_{name}.npz'))
+    resumed = 0 if store is None else len(store.episodes)
+    log = run_planned_episodes(planner, trained, envs, resets, seed, limit, show_progress, controller, mesh, store)
     per_task = {f'task{t}': percent(100.0 * log.success[task_of == t].mean()) for t in tasks}
     result = {
         'per_task_success': per_task,
@@ -67,5 +115,8 @@ def evaluate(trained, tasks, episodes_per_task, seed, config=None, show_progress
         'mean_length': float(log.length.mean()),
         'episode_success': [bool(x) for x in log.success],
         'episode_length': [int(x) for x in log.length],
+        'episodes_resumed': resumed,  # episodes kept from a killed evaluation of the same settings
     }
+    if store is not None:
+        result['progress_file'] = store.path
     return result, log, task_of

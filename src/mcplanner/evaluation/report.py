@@ -41,11 +41,13 @@ def evaluate_runs(
     command=None,
     show_progress=True,
     planning=None,
+    mesh=None,
 ):
     """Evaluates each run (a training seed) under the protocol with its own planner and routing (or those of the
     named config `planning`) plus `overrides` ('planner.KEY' / 'routing.KEY' -> value); writes results.json,
-    table.md and plots under `out_dir`."""
-    runs, plots_made, settings = [], [], None
+    table.md and plots under `out_dir`. Finished episodes are kept in `out_dir`/progress until then, so that the
+    same command resumes a killed evaluation; `mesh` splits each decision's rows over its devices."""
+    runs, plots_made, settings, progress_files = [], [], None, []
     for w_idx, workdir in enumerate(workdirs):
         trained = load_trained(workdir)
         config = configs.planning_of(trained.config, overrides, planning)
@@ -56,7 +58,17 @@ def evaluate_runs(
                 'separately, or make them equal with --set'
             )
         settings = this
-        result, log, task_of = evaluate(trained, tasks, episodes_per_task, eval_seed, config, show_progress)
+        result, log, task_of = evaluate(
+            trained,
+            tasks,
+            episodes_per_task,
+            eval_seed,
+            config,
+            show_progress,
+            mesh=mesh,
+            progress_dir=os.path.join(out_dir, 'progress'),
+        )
+        progress_files.append(result.pop('progress_file'))
         result['workdir'] = workdir
         result['train_seed'] = trained.config.train.seed
         result['train_minutes'] = train_minutes(workdir)
@@ -66,6 +78,8 @@ def evaluate_runs(
             plots_made += maze_plots(out_dir, trained.dataset, tasks, log, task_of)
     summary = summarize(runs, trained.dataset, trained.config.name, settings, eval_seed, episodes_per_task, command)
     write_summary(out_dir, summary)
+    for path in progress_files:  # the results hold every episode now
+        os.remove(path)
     summary['plots'] = plots_made
     return summary
 

@@ -2,6 +2,8 @@
 
 All envs step together; every `replan_every` steps one batched decision (all envs, all candidates) makes new
 dense plans, whose actions are executed in order until the next decision. Finished envs leave the planner's batch.
+Episodes already run (a resumed evaluation passes them as `finished`) are reset with the others, so that every env
+draws the start and goal noise it draws in an uninterrupted run, and are then left out.
 
 planner.action_gain scales the planned actions before the env's clip to its action box. A generative model
 conditioned only on (start, goal) averages the data's actions over the paths it cannot tell apart, so its
@@ -23,9 +25,11 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
+from mcplanner import sharding
 from mcplanner.planners import routing as routing_lib
 from mcplanner.planners.decision import decide
 
+FIRST_PLAN = ('dense', 'dense_actions', 'coarse', 'subgoal', 'stride', 'coarse_used')
 CONTROLLERS = ('model', 'line')  # the model's planned actions; a straight line toward the target (PointMaze)
 
 
@@ -35,17 +39,19 @@ class EpisodeLog:
     length: np.ndarray  # [E] steps taken
     paths: list  # per env: [T, obs_dim] executed observations
     goals: np.ndarray  # [E, obs_dim] each episode's goal observation (info['goal'] at reset)
-    first_plan: dict  # for plots: dense/coarse states and subgoal of the first decision, per env (raw units)
+    first_plan: dict  # for plots: each env's first decision (FIRST_PLAN keys, raw units), [E, ...] arrays
     planner_calls: int
     plan_seconds: float
 
 
-def _padded_rows(active_rows, total):
+def _padded_rows(active_rows, total, multiple=1):
     """The active envs' rows, padded (by repeating the first) to a size in total, ceil(total / 2), ... so that
-    finished episodes stop costing planner compute while the jitted planner sees at most log2(total) shapes."""
+    finished episodes stop costing planner compute while the jitted planner sees at most log2(total) shapes;
+    each size rounded up to a multiple of `multiple` (the devices the rows are split over)."""
     size = total
     while size > 1 and (size + 1) // 2 >= len(active_rows):
         size = (size + 1) // 2
+    size = -(-size // multiple) * multiple
     return np.concatenate([active_rows, np.full(size - len(active_rows), active_rows[0])])
 
 
@@ -67,6 +73,41 @@ class _Batch:
         self.paths = [[o.copy()] for o in self.obs]
         self.actions, self.warm, self.first_plan = None, None, None
         self.targets = np.zeros_like(self.obs)  # [E, obs] raw: the dense level's target of the last decision
+        self.planned = np.zeros(e, bool)  # the env's first decision is in first_plan
+        self.restored = {}
+
+    def restore(self, finished):
+        """Marks the episodes of `finished` ({env index: episode(i) of an earlier run}) as done, with their records."""
+        for i, ep in finished.items():
+            self.active[i], self.success[i], self.length[i] = False, ep['success'], ep['length']
+            self.paths[i] = list(ep['path'])
+        self.restored = finished
+
+    def episode(self, i):
+        """The record of finished env i: success, length, executed path and its first decision."""
+        first = {k: self.first_plan[k][i] for k in FIRST_PLAN}
+        return {
+            'success': bool(self.success[i]),
+            'length': int(self.length[i]),
+            'path': np.asarray(self.paths[i]),
+            **{f'first_{k}': v for k, v in first.items()},
+        }
+
+    def keep_first_plan(self, live, plan):
+        """plan: FIRST_PLAN key -> rows of the live envs; kept for the envs not planned before."""
+        if self.first_plan is None:
+            e = len(self.envs)
+            rows = plan or {k: np.asarray(ep[f'first_{k}'])[None] for ep in self.restored.values() for k in FIRST_PLAN}
+            self.first_plan = {k: np.zeros((e,) + v.shape[1:], v.dtype) for k, v in rows.items()}
+            for i, ep in self.restored.items():
+                for k in FIRST_PLAN:
+                    self.first_plan[k][i] = ep[f'first_{k}']
+        if not plan:
+            return
+        new = ~self.planned[live]
+        for k, v in plan.items():
+            self.first_plan[k][live[new]] = v[new]
+        self.planned[live] = True
 
     def action(self, i, k, gain, controller):
         if controller == 'line':
@@ -87,19 +128,15 @@ class _Batch:
                 self.success[i] = bool(info['success'])
 
 
-def _decide(planner, batch, to_goal, key):
-    """One decision for the running envs; stores their dense actions (raw units) and warm-start latents."""
+def _decide(planner, batch, to_goal, key, mesh):
+    """One decision for the running envs (their rows split over `mesh`); stores their dense actions (raw units)
+    and warm-start latents."""
     live = np.flatnonzero(batch.active)
-    rows = _padded_rows(live, len(batch.envs))
+    rows = _padded_rows(live, len(batch.envs), mesh.size)
     warm = None if batch.warm is None else (batch.warm[0][rows], batch.warm[1][rows])
-    d = decide(
-        planner,
-        batch.norm.norm_obs(batch.obs[rows]),
-        batch.goal_n[rows],
-        key,
-        to_goal=None if to_goal is None else to_goal[rows],
-        warm=warm,
-    )
+    obs, goal, to_goal = batch.norm.norm_obs(batch.obs[rows]), batch.goal_n[rows], _rows(to_goal, rows)
+    obs, goal, to_goal, warm = sharding.split((obs, goal, to_goal, warm), mesh)
+    d = decide(planner, obs, goal, key, to_goal=to_goal, warm=warm)
     if planner.config.warm_start:
         if batch.warm is None:
             shape = (len(batch.envs),) + d.dense.eps.shape[1:]
@@ -109,25 +146,50 @@ def _decide(planner, batch, to_goal, key):
     batch.actions = np.zeros((len(batch.envs),) + d.dense.actions.shape[1:], np.float32)
     batch.actions[live] = np.asarray(batch.norm.denorm_act(np.asarray(d.dense.actions)))[: len(live)]
     batch.targets[live] = batch.norm.denorm_obs(np.asarray(d.subgoal))[: len(live)]
-    if batch.first_plan is None:
-        batch.first_plan = {
-            'dense': batch.norm.denorm_obs(np.asarray(d.dense.states)),
-            'dense_actions': batch.actions.copy(),
-            'coarse': batch.norm.denorm_obs(np.asarray(d.coarse.states)),
-            'subgoal': batch.norm.denorm_obs(np.asarray(d.subgoal)),
-            'stride': np.asarray(d.stride),
-            'coarse_used': np.asarray(d.coarse_used),
+    if not batch.planned[live].all():
+        n = len(live)
+        plan = {
+            'dense': batch.norm.denorm_obs(np.asarray(d.dense.states)[:n]),
+            'dense_actions': batch.actions[live],
+            'coarse': batch.norm.denorm_obs(np.asarray(d.coarse.states)[:n]),
+            'subgoal': batch.targets[live],
+            'stride': np.asarray(d.stride)[:n],
+            'coarse_used': np.asarray(d.coarse_used)[:n],
         }
+        batch.keep_first_plan(live, plan)
 
 
-def run_episodes(envs, reset_kwargs, planner, normalizer, rng, max_steps, show_progress=True, controller='model'):
+def _rows(x, rows):
+    return None if x is None else np.asarray(x)[rows]
+
+
+def run_episodes(
+    envs,
+    reset_kwargs,
+    planner,
+    normalizer,
+    rng,
+    max_steps,
+    show_progress=True,
+    controller='model',
+    mesh=None,
+    finished=None,
+    on_finish=None,
+):
     """Resets the envs with `reset_kwargs` and runs them to the end of their episodes with `planner`
-    (planners/planner.Planner) -> EpisodeLog. `controller`: one of CONTROLLERS (see the module's docstring)."""
+    (planners/planner.Planner) -> EpisodeLog. `controller`: one of CONTROLLERS (see the module's docstring).
+    `mesh` (mcplanner/sharding.py): each decision's rows are split over its devices (default: one device).
+    `finished`: {env index: record} of episodes already run, left out; `on_finish(records)` gets
+    {env index: record} of the episodes that ended at each step (records as _Batch.episode makes them)."""
     if controller not in CONTROLLERS:
         raise ValueError(f'controller must be one of {CONTROLLERS}, got {controller!r}')
+    mesh = mesh or sharding.make_mesh(1)
+    planner = sharding.replicate(planner, mesh)
     batch = _Batch(envs, reset_kwargs, normalizer)
+    batch.restore(finished or {})
     t0 = time.perf_counter()
     to_goal = routing_lib.to_goals(planner, batch.goal_n)  # fixed per episode: once per batch of goals
+    to_goal = None if to_goal is None else np.asarray(to_goal)
     plan_seconds, calls = time.perf_counter() - t0, 0
     gain = np.float32(planner.config.action_gain)
     bar = tqdm(total=max_steps, desc='episodes', unit='step', disable=not show_progress, dynamic_ncols=True)
@@ -138,12 +200,18 @@ def run_episodes(envs, reset_kwargs, planner, normalizer, rng, max_steps, show_p
         if k == 0:
             rng, key = jax.random.split(rng)
             t0 = time.perf_counter()
-            _decide(planner, batch, to_goal, key)
+            _decide(planner, batch, to_goal, key, mesh)
             plan_seconds += time.perf_counter() - t0
             calls += 1
+        running = batch.active.copy()
         batch.step(k, gain, controller)
+        ended = np.flatnonzero(running & ~batch.active)
+        if on_finish is not None and len(ended):
+            on_finish({int(i): batch.episode(i) for i in ended})
         bar.update(1)
         bar.set_postfix(active=int(batch.active.sum()), success=int(batch.success.sum()))
     bar.close()
     paths = [np.asarray(p) for p in batch.paths]
+    if batch.first_plan is None:  # every episode was restored
+        batch.keep_first_plan(np.zeros(0, np.int64), {})
     return EpisodeLog(batch.success, batch.length, paths, batch.goals, batch.first_plan, calls, plan_seconds)

@@ -15,7 +15,7 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
-from mcplanner import run_folder
+from mcplanner import run_folder, sharding
 from mcplanner.data.normalizer import Normalizer
 from mcplanner.data.sampler import GoalSampler
 from mcplanner.errors import UserError
@@ -54,8 +54,9 @@ def _scan_fn(critic_config):
     return jax.jit(run)
 
 
-def train_critic(config, observations, terminals, normalizer, workdir, show_progress=True):
-    """Trains (or resumes, or skips when finished) the critic of `workdir`; returns a summary dict."""
+def train_critic(config, observations, terminals, normalizer, workdir, show_progress=True, mesh=None):
+    """Trains (or resumes, or skips when finished) the critic of `workdir`; returns a summary dict. With a
+    `mesh` (mcplanner/sharding.py) each batch is split over its devices and the state replicated."""
     cc, seed = config.critic, config.train.seed
     mngr = checkpoint.manager(critic_dir(workdir), keep=1)
     record = {'critic_config': config.to_dict()['critic'], 'normalizer': normalizer.to_dict(), 'seed': seed}
@@ -72,6 +73,9 @@ def train_critic(config, observations, terminals, normalizer, workdir, show_prog
         state, _, start = checkpoint.restore(mngr, state)
     if start >= cc.steps:
         return {'critic_steps': int(start), 'critic_minutes_this_call': 0.0}
+    mesh = mesh or sharding.make_mesh(1)
+    sharding.check_divisible(cc.batch_size, mesh, 'critic.batch_size')
+    state = sharding.replicate(state, mesh)
     goals = GoalSampler(observations, terminals, normalizer, cc.discount)
     scan = _scan_fn(cc)
     logger = MetricsLogger(run_folder.path(workdir, run_folder.CRITIC_METRICS), resume_step=start)
@@ -80,7 +84,7 @@ def train_critic(config, observations, terminals, normalizer, workdir, show_prog
     step = start
     while step < cc.steps:
         count = min(CHUNK, cc.steps - step)
-        batches = _stacked_batches(goals, seed, step, count, cc.batch_size)
+        batches = sharding.split(_stacked_batches(goals, seed, step, count, cc.batch_size), mesh, axis=1)
         tc = time.time()
         state, metrics = scan(state, batches)
         host = {k: float(v) for k, v in jax.device_get(metrics).items()}

@@ -9,7 +9,7 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
-from mcplanner import hardware, run_folder
+from mcplanner import hardware, run_folder, sharding
 from mcplanner.data import files, jumps
 from mcplanner.data.sampler import GoalSampler, WindowSampler
 from mcplanner.errors import UserError
@@ -65,10 +65,11 @@ def load_data(config, dataset, dataset_dir):
     return TrainingData(obs, term, windows, val, goals, obs.shape[1], act.shape[1])
 
 
-def _critic_only(config, dataset, workdir, data, show_progress):
+def _critic_only(config, dataset, workdir, data, show_progress, mesh):
     if not config.critic.enabled or critic_alongside(config):
         raise UserError('--critic-only needs critic.enabled true and critic.steps > 0 (e.g. --set critic.steps=20000)')
-    summary = train_critic(config, data.observations, data.terminals, data.windows.normalizer, workdir, show_progress)
+    normalizer = data.windows.normalizer
+    summary = train_critic(config, data.observations, data.terminals, normalizer, workdir, show_progress, mesh)
     summary.update(dataset=dataset, config=config.name, hardware=hardware.describe())
     write_json(os.path.join(workdir, f'critic_summary_{summary["critic_steps"]}.json'), summary)
     return summary
@@ -121,14 +122,18 @@ def train(
     stop_after=None,
     tensorboard=False,
     critic_only=False,
+    devices=0,
 ):
     """Trains MCPlanner (and its critic) on `dataset`; returns a summary dict. `stop_after` ends the run early
     after that many steps in this call (used to test resuming). `critic_only` runs the critic's own phase alone
-    (into RUN/critic; for a run trained without one)."""
+    (into RUN/critic; for a run trained without one). `devices`: how many devices share each batch (mcplanner/
+    sharding.py; 0: all)."""
     os.makedirs(workdir, exist_ok=True)
+    mesh = sharding.make_mesh(devices)
+    sharding.check_divisible(config.train.batch_size, mesh, 'train.batch_size')
     data = load_data(config, dataset, dataset_dir)
     if critic_only:
-        return _critic_only(config, dataset, workdir, data, show_progress)
+        return _critic_only(config, dataset, workdir, data, show_progress, mesh)
     mngr = checkpoint.manager(run_folder.path(workdir, run_folder.CHECKPOINTS), keep=config.train.keep_checkpoints)
     stats, resuming = _start(config, dataset, workdir, data, mngr, resume)
     start_step = int(mngr.latest_step()) if resuming else 0
@@ -139,13 +144,15 @@ def train(
     critic_summary = {}
     if config.critic.enabled and not critic_alongside(config):
         normalizer = data.windows.normalizer
-        critic_summary = train_critic(config, data.observations, data.terminals, normalizer, workdir, show_progress)
+        critic_summary = train_critic(
+            config, data.observations, data.terminals, normalizer, workdir, show_progress, mesh
+        )
     gctm = make_gctm(config.model, data.obs_dim, data.obs_dim + data.act_dim, stats)
     state, tx = init_state(config, gctm, data.obs_dim, data.act_dim)
     if resuming:
         state, _, _ = checkpoint.restore(mngr, state, start_step)
     write_json(run_folder.path(workdir, run_folder.CONFIG), {**config.to_dict(), 'dataset': dataset})
-    loop = _Loop(config, workdir, data, gctm, tx, mngr, _record(config, dataset, dataset_dir, data, stats))
+    loop = _Loop(config, workdir, data, gctm, tx, mngr, _record(config, dataset, dataset_dir, data, stats), mesh)
     loop.minutes_before = _minutes_before(workdir, resuming, start_step)
     loop.critic_minutes = critic_summary.get('critic_minutes_this_call', 0.0)
     t0 = time.time()
@@ -157,17 +164,20 @@ def train(
         'resumed_from': int(start_step),
         'minutes_this_call': round((time.time() - t0) / 60 + loop.critic_minutes, 3),
         **critic_summary,
+        'devices': mesh.size,
         'hardware': hardware.describe(),
     }
-    write_json(os.path.join(workdir, f'train_summary_{end}.json'), summary)
+    if sharding.is_main_process():
+        write_json(os.path.join(workdir, f'train_summary_{end}.json'), summary)
     return summary
 
 
 class _Loop:
-    """The GCTM's update loop: metrics windows, NaN checks before every checkpoint, the training clock."""
+    """The GCTM's update loop: metrics windows, NaN checks before every checkpoint, the training clock. Batches
+    are split over `mesh` and the state replicated on it (mcplanner/sharding.py)."""
 
-    def __init__(self, config, workdir, data, gctm, tx, mngr, record):
-        self.config, self.tc, self.workdir, self.data = config, config.train, workdir, data
+    def __init__(self, config, workdir, data, gctm, tx, mngr, record, mesh):
+        self.config, self.tc, self.workdir, self.data, self.mesh = config, config.train, workdir, data, mesh
         self.static = dict(gctm=gctm, train_config=config.train, act_dim=data.act_dim)
         self.tx, self.mngr, self.record = tx, mngr, record
         self.minutes_before, self.critic_minutes = 0.0, 0.0
@@ -184,13 +194,11 @@ class _Loop:
         bar = tqdm(
             total=tc.steps, initial=start_step, desc=desc, disable=not show_progress, unit='step', dynamic_ncols=True
         )
+        state = sharding.replicate(state, self.mesh)
         for step in range(start_step, end):
             n = num_steps(step, tc.n0, tc.double_every, tc.n_max)
-            wb = self.data.windows.sample(batch_rng(tc.seed, step, 0), tc.batch_size)
-            gb = self.data.goals.sample(batch_rng(tc.seed, step, 1), tc.batch_size)
-            state, metrics = update(
-                state, _as_jax(wb), _as_jax(gb), tx=self.tx, critic_config=self.config.critic, n=n, **self.static
-            )
+            wb, gb = self._batches(step)
+            state, metrics = update(state, wb, gb, tx=self.tx, critic_config=self.config.critic, n=n, **self.static)
             window['steps'] += 1
             for k, v in metrics.items():
                 window['sums'][k] = window['sums'].get(k, 0.0) + v
@@ -205,6 +213,13 @@ class _Loop:
                 self._checkpoint(state, done)
             bar.update(1)
         bar.close()
+
+    def _batches(self, step):
+        """The step's window and goal batches, split over the mesh."""
+        tc = self.tc
+        wb = self.data.windows.sample(batch_rng(tc.seed, step, 0), tc.batch_size)
+        gb = self.data.goals.sample(batch_rng(tc.seed, step, 1), tc.batch_size)
+        return sharding.split(_as_jax(wb), self.mesh), sharding.split(_as_jax(gb), self.mesh)
 
     def _checked_means(self, window, done):
         host = {k: float(v) / window['steps'] for k, v in jax.device_get(window['sums']).items()}
@@ -224,14 +239,16 @@ class _Loop:
         host['train/grid_n'] = n
         if self.data.val_windows is not None and (done % tc.val_every == 0 or done == end):
             vb = self.data.val_windows.sample(np.random.default_rng([tc.seed, 999]), tc.batch_size)
-            val = validation_losses(state, _as_jax(vb), jax.random.PRNGKey(999), n=n, **self.static)
+            vb = sharding.split(_as_jax(vb), self.mesh)
+            val = validation_losses(state, vb, jax.random.PRNGKey(999), n=n, **self.static)
             host.update({k: float(v) for k, v in val.items()})
-        logger.log(done, host)
+        if sharding.is_main_process():
+            logger.log(done, host)
         bar.set_postfix(loss=f'{host["train/loss"]:.4f}', sps=f'{host["time/steps_per_s"]:.1f}')
 
     def _checkpoint(self, state, done):
         checkpoint.save(self.mngr, done, state, self.record)
         self.last_good = done
-        if self.minutes_before is not None:
+        if self.minutes_before is not None and sharding.is_main_process():
             minutes = self.minutes_before + self.critic_minutes + (time.time() - self.t0) / 60
             write_json(run_folder.path(self.workdir, run_folder.CLOCK), {'step': done, 'minutes': round(minutes, 3)})

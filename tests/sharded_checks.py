@@ -1,0 +1,85 @@
+"""Run by tests/test_sharding.py in a process with two forced CPU devices
+(XLA_FLAGS=--xla_force_host_platform_device_count=2): the sharded paths give one device's results.
+
+    python tests/sharded_checks.py DATA_DIR WORK_DIR
+"""
+
+import os
+import shutil
+import sys
+
+import jax
+import numpy as np
+
+from mcplanner import configs, sharding
+from mcplanner.gctm.model import make_gctm, uniform_stats
+from mcplanner.planners.decision import decide
+from mcplanner.planners.planner import make_planner
+from mcplanner.training import loop
+from mcplanner.training.components import init_state, load_trained
+from mcplanner.training.logger import read_csv
+from mcplanner.training.update import update
+from test_training import batch_of
+
+DATASET = 'pointmaze-medium-navigate-v0'
+
+
+def close(a, b, what):
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=2e-4, atol=2e-5, err_msg=what)
+
+
+def check_update(config, mesh):
+    gctm = make_gctm(config.model, 2, 4, uniform_stats(config.model.strides, 4))
+    state, tx = init_state(config, gctm, 2, 2)
+    batch, goal_batch = batch_of(config, b=config.train.batch_size)
+    static = dict(gctm=gctm, tx=tx, train_config=config.train, critic_config=config.critic, act_dim=2, n=4)
+    one_state, one = update(state, batch, goal_batch, **static)
+    split_batch, split_goals = sharding.split((batch, goal_batch), mesh)
+    assert len(split_batch['states'].sharding.device_set) == 2, 'the batch is not split over both devices'
+    two_state, two = update(sharding.replicate(state, mesh), split_batch, split_goals, **static)
+    close(one, two, 'metrics of one sharded update')
+    close(one_state.params, two_state.params, 'params after one sharded update')
+
+
+def check_resume_across_layouts(config, data_dir, work):
+    """One device for 20 steps; 2 devices for 10 then one for 10; one for 10 then 2 for 10: the same run."""
+    one, two_one, one_two = (os.path.join(work, name) for name in ('one', 'two_one', 'one_two'))
+    loop.train(config, DATASET, one, data_dir, show_progress=False, devices=1)
+    loop.train(config, DATASET, two_one, data_dir, show_progress=False, stop_after=10, devices=2)
+    loop.train(config, DATASET, two_one, data_dir, resume=True, show_progress=False, devices=1)
+    shutil.copytree(one, one_two)
+    shutil.rmtree(os.path.join(one_two, 'checkpoints', '20'))
+    loop.train(config, DATASET, one_two, data_dir, resume=True, show_progress=False, devices=2)
+    reference = load_trained(one)
+    for other in (two_one, one_two):
+        close(reference.params, load_trained(other).params, f'EMA params of {os.path.basename(other)}')
+    losses = [[float(row['train/loss']) for row in read_csv(os.path.join(w, 'metrics.csv'))] for w in (one, two_one)]
+    np.testing.assert_allclose(losses[0], losses[1], rtol=2e-4, err_msg='logged losses, 2 devices vs 1')
+    return reference
+
+
+def check_decide(trained, mesh):
+    planner = make_planner(trained)
+    rng = np.random.default_rng(0)
+    obs, goal = (rng.normal(size=(4, trained.obs_dim)).astype(np.float32) for _ in range(2))
+    key = jax.random.PRNGKey(3)
+    one = decide(planner, obs, goal, key)
+    two = decide(sharding.replicate(planner, mesh), *sharding.split((obs, goal), mesh), key)
+    close(one.dense.actions, two.dense.actions, 'dense actions of a decision split over 2 devices')
+    close(one.subgoal, two.subgoal, 'subgoals of a decision split over 2 devices')
+
+
+def main(data_dir, work):
+    assert jax.device_count() == 2, f'expected 2 forced host devices, got {jax.device_count()}'
+    config = configs.load('tiny')
+    mesh = sharding.make_mesh(0)
+    assert mesh.size == 2
+    check_update(config, mesh)
+    trained = check_resume_across_layouts(config, data_dir, work)
+    check_decide(trained, mesh)
+    print('sharded checks passed')
+
+
+if __name__ == '__main__':
+    main(*sys.argv[1:3])

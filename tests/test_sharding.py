@@ -1,0 +1,54 @@
+"""Data parallelism (mcplanner/sharding.py): meshes, row padding, and the sharded paths on 2 forced devices."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from mcplanner import sharding
+from mcplanner.errors import UserError
+from mcplanner.planners.closed_loop import _padded_rows
+
+
+def test_a_mesh_takes_the_devices_asked_for():
+    assert sharding.make_mesh(0).size == sharding.make_mesh(1).size == 1  # this process sees one CPU device
+    with pytest.raises(UserError, match='--devices 3: this process sees 1'):
+        sharding.make_mesh(3)
+
+
+def test_one_device_leaves_arrays_as_they_are():
+    mesh = sharding.make_mesh(1)
+    x = {'a': np.arange(6.0).reshape(3, 2)}
+    assert sharding.split(x, mesh) is x and sharding.replicate(x, mesh) is x
+
+
+def test_a_batch_that_does_not_split_is_refused():
+    class TwoDevices:
+        size = 2
+
+    with pytest.raises(UserError, match='train.batch_size 7 does not split over 2 devices'):
+        sharding.check_divisible(7, TwoDevices(), 'train.batch_size')
+
+
+def test_padded_rows_round_up_to_the_devices():
+    live = np.array([0, 3, 4])
+    np.testing.assert_array_equal(_padded_rows(live, 10), [0, 3, 4])  # 10 -> 5 -> 3 rows
+    np.testing.assert_array_equal(_padded_rows(live, 10, multiple=2), [0, 3, 4, 0])
+    np.testing.assert_array_equal(_padded_rows(np.arange(10), 10, multiple=4), list(range(10)) + [0, 0])
+
+
+@pytest.mark.slow
+def test_two_devices_give_one_devices_losses_plans_and_checkpoints(data_dir, tmp_path):
+    """tests/sharded_checks.py in a process with 2 forced host devices: one sharded update equals one device's
+    (metrics and params), runs resumed across layouts (2 -> 1 and 1 -> 2 devices) equal a one-device run, and a
+    decision split over 2 devices equals the unsplit one."""
+    env = {**os.environ, 'XLA_FLAGS': '--xla_force_host_platform_device_count=2 --xla_cpu_multi_thread_eigen=false'}
+    here = os.path.dirname(__file__)
+    script = os.path.join(here, 'sharded_checks.py')
+    done = subprocess.run(
+        [sys.executable, script, data_dir, str(tmp_path)], env=env, capture_output=True, text=True, timeout=1200
+    )
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-6000:]
+    assert 'sharded checks passed' in done.stdout
