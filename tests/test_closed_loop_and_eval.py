@@ -35,8 +35,9 @@ class ScriptedEnv:
         return np.zeros(2, np.float32), float(success), success, truncated and not success, {'success': float(success)}
 
 
-def _fake_decide(h, actions=None):
-    """A planners.decision.decide stand-in whose dense plan has the given normalized actions [H, 2] (zeros)."""
+def _fake_decide(h, actions=None, coarse_row0=False):
+    """A planners.decision.decide stand-in whose dense plan has the given normalized actions [H, 2] (zeros);
+    with `coarse_row0` the first row of each decision reports a subgoal from the coarse plan."""
 
     def fake(planner, obs, goal, rng, **kw):
         b = obs.shape[0]
@@ -44,7 +45,8 @@ def _fake_decide(h, actions=None):
         z = jax.numpy.zeros(b)
         p = Plan(jax.numpy.zeros((b, h, 2)), acts, jax.numpy.zeros((b, 5, h, 2)), z, z, z, z[:, None], z[:, None, None])
         yes = jax.numpy.ones(b, bool)
-        return Decision(p, p, jax.numpy.ones(b, jax.numpy.int32), goal, goal, z, yes, ~yes)
+        coarse_used = (jax.numpy.arange(b) == 0) & coarse_row0
+        return Decision(p, p, jax.numpy.ones(b, jax.numpy.int32), goal, goal, z, yes, coarse_used)
 
     return fake
 
@@ -63,6 +65,16 @@ def test_success_counted_as_env_reports(tiny_run, monkeypatch):
     log = _run(make_planner(trained), trained, envs, 20)
     np.testing.assert_array_equal(log.success, [True, False, True, False])
     np.testing.assert_array_equal(log.length, [5, 20, 20, 20])
+
+
+def test_the_log_counts_the_decisions_that_used_the_coarse_plan(tiny_run, monkeypatch):
+    trained = load_trained(tiny_run)
+    monkeypatch.setattr(closed_loop, 'decide', _fake_decide(trained.config.model.horizon, coarse_row0=True))
+    planner = make_planner(trained)
+    planner = planner.replace(config=dataclasses.replace(planner.config, replan_every=8))
+    log = _run(planner, trained, [ScriptedEnv(5, 20), ScriptedEnv(None, 20)], 20)
+    # Decisions at steps 0 (both envs, row 0 coarse), 8 and 16 (the second env alone, row 0): 3 of 4.
+    assert (log.planner_calls, log.coarse_used) == (3, 0.75)
 
 
 def test_a_killed_run_resumes_with_the_episodes_it_finished(tiny_run, tmp_path):

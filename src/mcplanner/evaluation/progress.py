@@ -3,8 +3,8 @@
 One .npz per (run, checkpoint step, planning settings, tasks, episodes, seed, controller), rewritten atomically
 at most every `every_s` seconds and at the end; the evaluation deletes it once its results are written. A resumed
 evaluation runs only the episodes not in it: they have the starts and goals of the uninterrupted run (every env
-is reset in the same order), but the planner's random draws of a smaller batch, so their outcomes are fresh
-samples of the same episodes rather than copies.
+is reset in the same order), but an env's latent draws depend on its row in the batch, and the rows move up once
+finished envs leave: their outcomes are fresh samples of the same episodes rather than copies.
 """
 
 import hashlib

@@ -112,6 +112,7 @@ def evaluate(
         'eval_minutes': (time.time() - t0) / 60,
         'planner_calls': log.planner_calls,
         'plan_seconds': log.plan_seconds,
+        'coarse_used_fraction': log.coarse_used,  # of the decisions this call ran (none of a resumed run's kept)
         'mean_length': float(log.length.mean()),
         'episode_success': [bool(x) for x in log.success],
         'episode_length': [int(x) for x in log.length],

@@ -42,6 +42,7 @@ class EpisodeLog:
     first_plan: dict  # for plots: each env's first decision (FIRST_PLAN keys, raw units), [E, ...] arrays
     planner_calls: int
     plan_seconds: float
+    coarse_used: float  # the fraction of env decisions whose subgoal came from a coarse plan (Decision.coarse_used)
 
 
 def _padded_rows(active_rows, total, multiple=1):
@@ -74,6 +75,7 @@ class _Batch:
         self.actions, self.warm, self.first_plan = None, None, None
         self.targets = np.zeros_like(self.obs)  # [E, obs] raw: the dense level's target of the last decision
         self.planned = np.zeros(e, bool)  # the env's first decision is in first_plan
+        self.decisions, self.coarse_decisions = 0, 0  # env decisions, and those that used the coarse plan
         self.restored = {}
 
     def restore(self, finished):
@@ -146,6 +148,8 @@ def _decide(planner, batch, to_goal, key, mesh):
     batch.actions = np.zeros((len(batch.envs),) + d.dense.actions.shape[1:], np.float32)
     batch.actions[live] = np.asarray(batch.norm.denorm_act(np.asarray(d.dense.actions)))[: len(live)]
     batch.targets[live] = batch.norm.denorm_obs(np.asarray(d.subgoal))[: len(live)]
+    batch.decisions += len(live)
+    batch.coarse_decisions += int(np.asarray(d.coarse_used)[: len(live)].sum())
     if not batch.planned[live].all():
         n = len(live)
         plan = {
@@ -214,4 +218,7 @@ def run_episodes(
     paths = [np.asarray(p) for p in batch.paths]
     if batch.first_plan is None:  # every episode was restored
         batch.keep_first_plan(np.zeros(0, np.int64), {})
-    return EpisodeLog(batch.success, batch.length, paths, batch.goals, batch.first_plan, calls, plan_seconds)
+    coarse_used = batch.coarse_decisions / max(batch.decisions, 1)
+    return EpisodeLog(
+        batch.success, batch.length, paths, batch.goals, batch.first_plan, calls, plan_seconds, coarse_used
+    )
