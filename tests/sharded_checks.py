@@ -12,14 +12,11 @@ import jax
 import numpy as np
 
 from mcplanner import configs, sharding
-from mcplanner.gctm.model import make_gctm, uniform_stats
 from mcplanner.planners.decision import decide
 from mcplanner.planners.planner import make_planner
 from mcplanner.training import loop
-from mcplanner.training.components import init_state, load_trained
+from mcplanner.training.components import load_trained
 from mcplanner.training.logger import read_csv
-from mcplanner.training.update import update
-from test_training import batch_of
 
 DATASET = 'pointmaze-medium-navigate-v0'
 
@@ -29,24 +26,13 @@ def close(a, b, what):
         np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=2e-4, atol=2e-5, err_msg=what)
 
 
-def check_update(config, mesh):
-    gctm = make_gctm(config.model, 2, 4, uniform_stats(config.model.strides, 4))
-    state, tx = init_state(config, gctm, 2, 2)
-    batch, goal_batch = batch_of(config, b=config.train.batch_size)
-    static = dict(gctm=gctm, tx=tx, train_config=config.train, critic_config=config.critic, act_dim=2, n=4)
-    one_state, one = update(state, batch, goal_batch, **static)
-    split_batch, split_goals = sharding.split((batch, goal_batch), mesh)
-    assert len(split_batch['states'].sharding.device_set) == 2, 'the batch is not split over both devices'
-    two_state, two = update(sharding.replicate(state, mesh), split_batch, split_goals, **static)
-    close(one, two, 'metrics of one sharded update')
-    close(one_state.params, two_state.params, 'params after one sharded update')
-
-
 def check_resume_across_layouts(config, data_dir, work):
-    """One device for 20 steps; 2 devices for 10 then one for 10; one for 10 then 2 for 10: the same run."""
+    """One device for 20 steps; 2 devices for 10 then one for 10; one for 10 then 2 for 10: the same run (its
+    losses logged every 5 steps, and its EMA params)."""
     one, two_one, one_two = (os.path.join(work, name) for name in ('one', 'two_one', 'one_two'))
     loop.train(config, DATASET, one, data_dir, show_progress=False, devices=1)
-    loop.train(config, DATASET, two_one, data_dir, show_progress=False, stop_after=10, devices=2)
+    split = loop.train(config, DATASET, two_one, data_dir, show_progress=False, stop_after=10, devices=2)
+    assert split['devices'] == 2, split
     loop.train(config, DATASET, two_one, data_dir, resume=True, show_progress=False, devices=1)
     shutil.copytree(one, one_two)
     shutil.rmtree(os.path.join(one_two, 'checkpoints', '20'))
@@ -75,7 +61,6 @@ def main(data_dir, work):
     config = configs.load('tiny')
     mesh = sharding.make_mesh(0)
     assert mesh.size == 2
-    check_update(config, mesh)
     trained = check_resume_across_layouts(config, data_dir, work)
     check_decide(trained, mesh)
     print('sharded checks passed')

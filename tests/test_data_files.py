@@ -49,6 +49,14 @@ def test_episode_counts_and_lengths_match_protocol(data_dir, name, episodes, len
     assert get_spec(name).episode_steps == length
 
 
+def test_every_published_figure_names_a_supported_dataset():
+    from mcplanner.evaluation.reference import PUBLISHED
+
+    assert set(PUBLISHED) <= set(DATASETS)
+    assert PUBLISHED['antmaze-giant-navigate-v0'] == (48, 77, 'OTA')  # REFERENCE.md: the paper's, then OTA's
+    assert sum(name.startswith('antmaze') for name in PUBLISHED) == 8
+
+
 def test_published_sizes_in_registry():
     assert (
         DATASETS['pointmaze-medium-navigate-v0'].episodes,

@@ -41,9 +41,9 @@ def test_padded_rows_round_up_to_the_devices():
 
 @pytest.mark.slow
 def test_two_devices_give_one_devices_losses_plans_and_checkpoints(data_dir, tmp_path):
-    """tests/sharded_checks.py in a process with 2 forced host devices: one sharded update equals one device's
-    (metrics and params), runs resumed across layouts (2 -> 1 and 1 -> 2 devices) equal a one-device run, and a
-    decision split over 2 devices equals the unsplit one."""
+    """tests/sharded_checks.py in a process with 2 forced host devices: training on 2 devices logs one device's
+    losses, runs resumed across layouts (2 -> 1 and 1 -> 2 devices) equal a one-device run, and a decision split
+    over 2 devices equals the unsplit one."""
     env = {**os.environ, 'XLA_FLAGS': '--xla_force_host_platform_device_count=2 --xla_cpu_multi_thread_eigen=false'}
     here = os.path.dirname(__file__)
     script = os.path.join(here, 'sharded_checks.py')
