@@ -34,6 +34,33 @@ def tiny_run(tmp_path_factory, data_dir, tiny_config):
     return workdir
 
 
+@pytest.fixture(scope='session')
+def untrained_ant_expert(tmp_path_factory):
+    """An ant expert after a handful of steps: enough to exercise the data path, not to walk."""
+    from mcplanner.expert.sac import SACConfig
+    from mcplanner.expert.train import ExpertConfig, train_expert
+
+    workdir = str(tmp_path_factory.mktemp('ant_expert'))
+    sac = SACConfig(hidden=(32, 32), batch_size=64, lr=1e-3)
+    config = ExpertConfig(steps=32, start_steps=16, update_every=16, checkpoint_every=32, sac=sac)
+    train_expert(workdir, config, show_progress=False)
+    return workdir
+
+
+@pytest.fixture(scope='session')
+def ant_run(tmp_path_factory, untrained_ant_expert, tiny_config):
+    """(dataset folder, run folder) of a tiny AntMaze dataset (2 episodes of that expert) and a tiny run on it."""
+    from mcplanner.data.make import make_dataset
+    from mcplanner.training.loop import train
+
+    data = str(tmp_path_factory.mktemp('ant_data'))
+    kw = dict(episodes=2, seed=0, show_progress=False, expert_dir=untrained_ant_expert)
+    make_dataset('antmaze-medium-navigate-v0', data, **kw)
+    workdir = str(tmp_path_factory.mktemp('ant_run'))
+    train(tiny_config, 'antmaze-medium-navigate-v0', workdir, data, show_progress=False)
+    return data, workdir
+
+
 @pytest.fixture(autouse=True, scope='module')
 def _free_compiled_programs():
     """Drop JAX's compiled programs after each test module. The whole suite compiles hundreds of jitted updates

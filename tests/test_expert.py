@@ -139,15 +139,6 @@ def test_missing_expert_is_a_clear_error(tmp_path):
         load_expert(str(tmp_path / 'none'))
 
 
-@pytest.fixture(scope='module')
-def untrained_ant_expert(tmp_path_factory):
-    """An ant expert after a handful of steps: enough to exercise the data path, not to walk."""
-    workdir = str(tmp_path_factory.mktemp('ant_expert'))
-    config = ExpertConfig(steps=32, start_steps=16, update_every=16, checkpoint_every=32, sac=TINY_SAC)
-    train_expert(workdir, config, show_progress=False)
-    return workdir
-
-
 def test_tiny_antmaze_dataset_loads_through_ogbench(tmp_path, untrained_ant_expert):
     from mcplanner.data.make import make_dataset
 

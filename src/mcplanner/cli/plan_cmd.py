@@ -7,6 +7,7 @@ import numpy as np
 
 from mcplanner.cli.common import add_planner_overrides, planning_from_args
 from mcplanner.data.maze_geometry import MazeGeometry
+from mcplanner.data.registry import MAZE_FAMILIES, get_spec
 from mcplanner.errors import UserError
 from mcplanner.evaluation.plots import plot_plan
 from mcplanner.evaluation.protocol import make_eval_env
@@ -16,7 +17,8 @@ def add_parser(sub):
     p = sub.add_parser(
         'plan',
         help='plan one start-goal query and save a picture',
-        description='Plan one query with a trained run (pointmaze datasets) exactly as `mcplanner eval` makes its '
+        description='Plan one query with a trained run (pointmaze and antmaze datasets; the ant stands at the '
+        'given xy in its reset pose) exactly as `mcplanner eval` makes its '
         "first decision (the run's planner, routed through its waypoint graph where the planner has one): "
         'prints the decision latency (median of repeated calls after compilation; the graph is built once '
         'beforehand, as in an evaluation) and saves a PNG.',
@@ -65,12 +67,21 @@ def query_xy(args, env):
     return parse_xy(args.start, 'start'), parse_xy(args.goal, 'goal')
 
 
+def full_states(env, start_xy, goal_xy):
+    """(start, goal) observations for xy positions: the reset observation and goal of task 1 with their xy
+    replaced (PointMaze: the xy itself; AntMaze: the ant in its reset pose, the goal as the env gives it)."""
+    ob, info = env.reset(seed=0, options=dict(task_id=1))
+    start, goal = np.array(ob, np.float32), np.array(info['goal'], np.float32)
+    start[:2], goal[:2] = start_xy, goal_xy
+    return start, goal
+
+
 def run(args):
     from mcplanner.planners.query import plan_query
     from mcplanner.training.components import load_trained
 
-    if not args.dataset.startswith('pointmaze'):
-        raise UserError('mcplanner plan draws maze plans; it supports pointmaze datasets')
+    if get_spec(args.dataset).family not in MAZE_FAMILIES:
+        raise UserError('mcplanner plan draws maze plans; it supports pointmaze and antmaze datasets')
     trained = load_trained(args.checkpoint)
     if trained.dataset != args.dataset:
         raise UserError(f'{args.checkpoint} was trained on {trained.dataset}, not {args.dataset}')
@@ -78,10 +89,11 @@ def run(args):
         raise UserError(f'--stride {args.stride}: this run was trained on strides {list(trained.strides)}')
     env = make_eval_env(args.dataset)
     geometry = MazeGeometry.from_env(env)
-    start, goal = query_xy(args, env)
+    start_xy, goal_xy = query_xy(args, env)
+    check_free(geometry, start_xy, 'start')
+    check_free(geometry, goal_xy, 'goal')
+    start, goal = full_states(env, start_xy, goal_xy)
     env.close()
-    check_free(geometry, start, 'start')
-    check_free(geometry, goal, 'goal')
     config, _ = planning_from_args(args, trained.config)
     q = plan_query(trained, config, start, goal, args.seed, args.stride)
     path = args.out or os.path.join(args.checkpoint, 'plan.png')

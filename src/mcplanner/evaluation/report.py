@@ -8,6 +8,7 @@ import numpy as np
 
 from mcplanner import configs, hardware, run_folder
 from mcplanner.data.maze_geometry import MazeGeometry
+from mcplanner.data.registry import MAZE_FAMILIES, get_spec
 from mcplanner.errors import UserError
 from mcplanner.evaluation.plots import plot_episodes, plot_plan, plot_success_bars
 from mcplanner.evaluation.protocol import evaluate, make_eval_env, percent
@@ -74,7 +75,7 @@ def evaluate_runs(
         result['train_minutes'] = train_minutes(workdir)
         result['checkpoint_step'] = trained.step
         runs.append(result)
-        if w_idx == 0 and trained.dataset.startswith('pointmaze'):
+        if w_idx == 0 and get_spec(trained.dataset).family in MAZE_FAMILIES:
             plots_made += maze_plots(out_dir, trained.dataset, tasks, log, task_of)
     summary = summarize(runs, trained.dataset, trained.config.name, settings, eval_seed, episodes_per_task, command)
     write_summary(out_dir, summary)

@@ -7,6 +7,7 @@ own checkpoint folder, RUN/critic, so it can be (re)trained for an existing run 
 Resuming is exact: every chunk's batches are a pure function of (seed, step).
 """
 
+import functools
 import math
 import os
 import time
@@ -43,6 +44,7 @@ def _stacked_batches(goals, seed, first_step, count, batch_size):
     return {key: np.stack([p[key] for p in parts]) for key in parts[0]}
 
 
+@functools.cache
 def _scan_fn(critic_config):
     def run(state, batches):
         def body(s, b):

@@ -1,5 +1,7 @@
 """The critic's state and its expectile-regression (GCIVL-style) update, run inside the main jitted step."""
 
+import functools
+
 import flax
 import jax
 import jax.numpy as jnp
@@ -17,10 +19,16 @@ class CriticState:
     tx: optax.GradientTransformation = flax.struct.field(pytree_node=False)
 
 
+@functools.cache
+def _adam(lr):
+    """One optimizer per learning rate: a static field of CriticState, so equal objects keep jitted steps compiled."""
+    return optax.adam(lr)
+
+
 def create(rng, obs_dim, critic_config):
     net = GoalValue(hidden=tuple(critic_config.hidden), position_freqs=int(critic_config.position_freqs))
     params = net.init(rng, jnp.zeros((1, obs_dim)), jnp.zeros((1, obs_dim)))
-    tx = optax.adam(critic_config.lr)
+    tx = _adam(critic_config.lr)
     return CriticState(params, params, tx.init(params), net, tx)
 
 

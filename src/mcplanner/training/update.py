@@ -26,7 +26,10 @@ class TrainState:
     critic: critic_update.CriticState | None
 
 
+@functools.cache
 def make_optimizer(train_config):
+    """One optimizer object per config (cached): `update` takes it as a static argument, so a second training
+    call in the same process reuses the compiled update instead of compiling it again."""
     lr = train_config.lr_base / (128.0 / train_config.batch_size)
     return optax.chain(optax.clip_by_global_norm(train_config.grad_clip), optax.adam(lr))
 
