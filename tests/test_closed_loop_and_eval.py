@@ -77,10 +77,11 @@ def test_the_log_counts_the_decisions_that_used_the_coarse_plan(tiny_run, monkey
     assert (log.planner_calls, log.coarse_used) == (3, 0.75)
 
 
-def test_a_killed_run_resumes_with_the_episodes_it_finished(tiny_run, tmp_path):
+def test_a_killed_run_resumes_with_the_episodes_it_finished(tiny_run, tmp_path, monkeypatch):
     """The first episode ends at step 3, and the run is killed there; the rerun with the stored episode leaves
     that env unstepped, runs the other two to their ends, and returns the stored record for the first."""
     trained = load_trained(tiny_run)
+    monkeypatch.setattr(closed_loop, 'decide', _fake_decide(trained.config.model.horizon, coarse_row0=True))
     planner = make_planner(trained)
     path = str(tmp_path / 'episodes.npz')
     store = progress.EpisodeStore(path, every_s=0.0)
@@ -110,7 +111,7 @@ def test_a_killed_run_resumes_with_the_episodes_it_finished(tiny_run, tmp_path):
     assert sorted(saved.episodes) == [0, 1, 2]
     for key in closed_loop.FIRST_PLAN:
         np.testing.assert_array_equal(log.first_plan[key][0], saved.episodes[0][f'first_{key}'])
-    assert log.first_plan['dense'][1].any()  # the rerun's envs keep their own first decisions
+    assert log.first_plan['coarse_used'][1] and not log.first_plan['coarse_used'][2]  # the rerun's own decisions
 
 
 def test_action_gain_scales_then_clips_the_planned_actions(tiny_run, monkeypatch):
