@@ -114,6 +114,15 @@ def test_a_killed_run_resumes_with_the_episodes_it_finished(tiny_run, tmp_path, 
     assert log.first_plan['coarse_used'][1] and not log.first_plan['coarse_used'][2]  # the rerun's own decisions
 
 
+def test_an_unreadable_progress_file_says_how_to_start_over(tmp_path):
+    from mcplanner.errors import UserError
+
+    path = tmp_path / 'episodes.npz'
+    path.write_bytes(b'not an npz')
+    with pytest.raises(UserError, match='delete it to run the evaluation from its first episode'):
+        progress.EpisodeStore(str(path))
+
+
 def test_action_gain_scales_then_clips_the_planned_actions(tiny_run, monkeypatch):
     trained = load_trained(tiny_run)
     h = trained.config.model.horizon

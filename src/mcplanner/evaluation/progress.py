@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from mcplanner.errors import UserError
 from mcplanner.storage import write_npz
 
 
@@ -24,6 +25,9 @@ def key_of(**identity):
 
 
 class EpisodeStore:
+    """{env index: record} of the finished episodes, loaded from `path` when it exists (records as the closed
+    loop's _Batch.episode makes them: success, length, path and the first decision's arrays)."""
+
     def __init__(self, path, every_s=30.0):
         self.path, self.every_s = path, every_s
         self.episodes = self._load()
@@ -32,11 +36,16 @@ class EpisodeStore:
     def _load(self):
         if not os.path.exists(self.path):
             return {}
-        with np.load(self.path) as z:
-            out = {}
-            for name in z.files:
-                index, _, field = name.partition('/')
-                out.setdefault(int(index), {})[field] = z[name]
+        out = {}
+        try:
+            with np.load(self.path) as z:
+                for name in z.files:
+                    index, _, field = name.partition('/')
+                    out.setdefault(int(index), {})[field] = z[name]
+        except (OSError, ValueError) as e:
+            raise UserError(
+                f'{self.path} is unreadable ({e}); delete it to run the evaluation from its first episode'
+            ) from e
         for ep in out.values():
             ep['success'], ep['length'] = bool(ep['success']), int(ep['length'])
         return out
