@@ -60,7 +60,3 @@ class EpisodeStore:
         arrays = {f'{i}/{k}': np.asarray(v) for i, ep in self.episodes.items() for k, v in ep.items()}
         write_npz(self.path, **arrays)
         self._written = time.monotonic()
-
-    def remove(self):
-        if os.path.exists(self.path):
-            os.remove(self.path)

@@ -164,7 +164,7 @@ def _decide(planner, batch, to_goal, key, mesh):
 
 
 def _rows(x, rows):
-    return None if x is None else np.asarray(x)[rows]
+    return None if x is None else x[rows]
 
 
 def run_episodes(
