@@ -18,10 +18,13 @@ def test_a_mesh_takes_the_devices_asked_for():
         sharding.make_mesh(3)
 
 
-def test_one_device_leaves_arrays_as_they_are():
+def test_one_device_splits_nothing_and_commits_the_state_to_its_device():
     mesh = sharding.make_mesh(1)
     x = {'a': np.arange(6.0).reshape(3, 2)}
-    assert sharding.split(x, mesh) is x and sharding.replicate(x, mesh) is x
+    assert sharding.split(x, mesh) is x
+    placed = sharding.replicate(x, mesh)['a']
+    assert placed.committed and placed.devices() == {mesh.devices.flat[0]}  # as a restored checkpoint's arrays
+    np.testing.assert_array_equal(placed, x['a'])
 
 
 def test_a_batch_that_does_not_split_is_refused():
@@ -40,15 +43,19 @@ def test_padded_rows_round_up_to_the_devices():
 
 
 @pytest.mark.slow
-def test_two_devices_give_one_devices_losses_plans_and_checkpoints(data_dir, tmp_path):
+def test_two_devices_give_one_devices_losses_plans_and_checkpoints(data_dir, tiny_run, tmp_path):
     """tests/sharded_checks.py in a process with 2 forced host devices: training on 2 devices logs one device's
-    losses, runs resumed across layouts (2 -> 1 and 1 -> 2 devices) equal a one-device run, and a decision split
-    over 2 devices equals the unsplit one."""
-    env = {**os.environ, 'XLA_FLAGS': '--xla_force_host_platform_device_count=2 --xla_cpu_multi_thread_eigen=false'}
+    losses, checkpoints restore across layouts (2 -> 1 and 1 -> 2 devices) as the one-device run's, and a decision
+    split over 2 devices equals the unsplit one."""
+    env = {**os.environ, 'XLA_FLAGS': os.environ['XLA_FLAGS'] + ' --xla_force_host_platform_device_count=2'}
     here = os.path.dirname(__file__)
     script = os.path.join(here, 'sharded_checks.py')
     done = subprocess.run(
-        [sys.executable, script, data_dir, str(tmp_path)], env=env, capture_output=True, text=True, timeout=1200
+        [sys.executable, script, data_dir, str(tmp_path), tiny_run],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=1200,
     )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-6000:]
     assert 'sharded checks passed' in done.stdout

@@ -48,9 +48,11 @@ def check_divisible(size, mesh, what):
 
 
 def replicate(tree, mesh):
-    """Every leaf on every device of the mesh (unchanged with one device)."""
+    """Every leaf on every device of the mesh. With one device: committed to it, as a restored checkpoint's
+    arrays are, so that a fresh state and a resumed one reuse one compiled program (an uncommitted and a
+    committed argument compile twice)."""
     if mesh.size == 1:
-        return tree
+        return jax.device_put(tree, mesh.devices.flat[0])
     return jax.device_put(tree, NamedSharding(mesh, PartitionSpec()))
 
 

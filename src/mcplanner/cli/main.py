@@ -3,7 +3,7 @@
 import argparse
 import sys
 
-from mcplanner import __version__
+from mcplanner import __version__, compile_cache
 from mcplanner.errors import UserError
 
 
@@ -32,6 +32,7 @@ def _optional_modules():
 def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
+    compile_cache.enable()
     try:
         return int(args.func(args) or 0)
     except UserError as e:

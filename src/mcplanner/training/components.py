@@ -1,6 +1,7 @@
 """Build the model, optimizer and initial state from a config; load a trained run for planning."""
 
 import dataclasses
+import functools
 
 import jax
 import jax.numpy as jnp
@@ -35,13 +36,20 @@ def critic_alongside(config):
     return config.critic.enabled and config.critic.steps == 0
 
 
+# Jitted with the model static: one compiled program (cached per model in a process), not hundreds of small
+# eager ones that a fresh process would compile one by one.
+@functools.partial(jax.jit, static_argnums=(0, 2))
+def _init_params(gctm, rng, horizon):
+    return gctm.init(rng, horizon)
+
+
 def init_state(config, gctm, obs_dim, act_dim):
     rng = jax.random.PRNGKey(config.train.seed)
     rng, k_net, k_critic = jax.random.split(rng, 3)
-    params = gctm.init(k_net, config.model.horizon)
+    params = _init_params(gctm, k_net, config.model.horizon)
     tx = make_optimizer(config.train)
     critic = critic_update.create(k_critic, obs_dim, config.critic) if critic_alongside(config) else None
-    state = TrainState(params, params, tx.init(params), jnp.zeros((), jnp.int32), rng, critic)
+    state = TrainState(params, params, critic_update.init_optimizer(tx, params), jnp.zeros((), jnp.int32), rng, critic)
     return state, tx
 
 

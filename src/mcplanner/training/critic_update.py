@@ -27,9 +27,20 @@ def _adam(lr):
 
 def create(rng, obs_dim, critic_config):
     net = GoalValue(hidden=tuple(critic_config.hidden), position_freqs=int(critic_config.position_freqs))
-    params = net.init(rng, jnp.zeros((1, obs_dim)), jnp.zeros((1, obs_dim)))
+    params = _init_params(net, rng, obs_dim)
     tx = _adam(critic_config.lr)
-    return CriticState(params, params, tx.init(params), net, tx)
+    return CriticState(params, params, init_optimizer(tx, params), net, tx)
+
+
+@functools.partial(jax.jit, static_argnums=(0, 2))
+def _init_params(net, rng, obs_dim):
+    return net.init(rng, jnp.zeros((1, obs_dim)), jnp.zeros((1, obs_dim)))
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def init_optimizer(tx, params):
+    """optax's init as one compiled program per optimizer (the GCTM's optimizer uses it too)."""
+    return tx.init(params)
 
 
 def expectile_loss(diff, expectile):
