@@ -36,20 +36,21 @@ def critic_alongside(config):
     return config.critic.enabled and config.critic.steps == 0
 
 
-# Jitted with the model static: one compiled program (cached per model in a process), not hundreds of small
-# eager ones that a fresh process would compile one by one.
-@functools.partial(jax.jit, static_argnums=(0, 2))
-def _init_params(gctm, rng, horizon):
-    return gctm.init(rng, horizon)
+# Jitted with the model and optimizer static: one compiled program (cached per model in a process), not
+# hundreds of small eager ones that a fresh process would compile one by one.
+@functools.partial(jax.jit, static_argnums=(0, 1, 3))
+def _initial_params(gctm, tx, rng, horizon):
+    params = gctm.init(rng, horizon)
+    return params, tx.init(params)
 
 
 def init_state(config, gctm, obs_dim, act_dim):
     rng = jax.random.PRNGKey(config.train.seed)
     rng, k_net, k_critic = jax.random.split(rng, 3)
-    params = _init_params(gctm, k_net, config.model.horizon)
     tx = make_optimizer(config.train)
+    params, opt_state = _initial_params(gctm, tx, k_net, config.model.horizon)
     critic = critic_update.create(k_critic, obs_dim, config.critic) if critic_alongside(config) else None
-    state = TrainState(params, params, critic_update.init_optimizer(tx, params), jnp.zeros((), jnp.int32), rng, critic)
+    state = TrainState(params, params, opt_state, jnp.zeros((), jnp.int32), rng, critic)
     return state, tx
 
 

@@ -27,20 +27,16 @@ def _adam(lr):
 
 def create(rng, obs_dim, critic_config):
     net = GoalValue(hidden=tuple(critic_config.hidden), position_freqs=int(critic_config.position_freqs))
-    params = _init_params(net, rng, obs_dim)
     tx = _adam(critic_config.lr)
-    return CriticState(params, params, init_optimizer(tx, params), net, tx)
+    params, opt_state = _initial_params(net, tx, rng, obs_dim)
+    return CriticState(params, params, opt_state, net, tx)
 
 
-@functools.partial(jax.jit, static_argnums=(0, 2))
-def _init_params(net, rng, obs_dim):
-    return net.init(rng, jnp.zeros((1, obs_dim)), jnp.zeros((1, obs_dim)))
-
-
-@functools.partial(jax.jit, static_argnums=0)
-def init_optimizer(tx, params):
-    """optax's init as one compiled program per optimizer (the GCTM's optimizer uses it too)."""
-    return tx.init(params)
+@functools.partial(jax.jit, static_argnums=(0, 1, 3))
+def _initial_params(net, tx, rng, obs_dim):
+    """(params, optimizer state) as one compiled program, as training/components.py does for the GCTM."""
+    params = net.init(rng, jnp.zeros((1, obs_dim)), jnp.zeros((1, obs_dim)))
+    return params, tx.init(params)
 
 
 def expectile_loss(diff, expectile):
