@@ -185,3 +185,18 @@ def test_logger_adds_a_column_that_appears_later(tmp_path):
     rows = read_csv(path)
     assert [r['step'] for r in rows] == ['1', '2']
     assert rows[0]['wall_minutes'] == '' and rows[1]['wall_minutes'] == '0.5'
+
+
+def test_only_the_main_process_touches_the_metrics_file(tmp_path, monkeypatch):
+    from mcplanner.training import logger
+
+    path = str(tmp_path / 'log.csv')
+    log = logger.process_logger(path)
+    log.log(1, {'a': 1.0})
+    log.log(2, {'a': 2.0})
+    # Another host's process resuming from step 1 must neither truncate nor append to process 0's file.
+    monkeypatch.setattr(jax, 'process_index', lambda: 1)
+    other = logger.process_logger(path, resume_step=1)
+    other.log(3, {'a': 3.0})
+    assert isinstance(other, logger.NullLogger)
+    assert [r['step'] for r in read_csv(path)] == ['1', '2']

@@ -11,11 +11,14 @@ import pytest
 
 from mcplanner import configs, run_folder
 from mcplanner.evaluation.report import train_minutes
-from mcplanner.gctm.model import make_gctm, uniform_stats
+from mcplanner.gctm.losses import pseudo_huber
+from mcplanner.gctm.model import condition, make_gctm, uniform_stats
+from mcplanner.gctm.ode import heun_step
+from mcplanner.gctm.time_grid import fm_time_grid
 from mcplanner.training import loop
 from mcplanner.training.components import init_state, load_trained
 from mcplanner.training.logger import read_csv
-from mcplanner.training.update import gctm_losses, update
+from mcplanner.training.update import gctm_losses, ode_endpoint_loss, update
 
 
 def batch_of(config, b=8, obs_dim=2, act_dim=2, seed=0):
@@ -81,6 +84,43 @@ def test_ablation_switches_drop_terms(setup):
     total, terms = gctm_losses(gctm, tc, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(1), 4)
     assert 'ms_loss' not in terms and 'ctrl_loss' not in terms
     assert float(total) == pytest.approx(float(terms['gctm_loss'] + tc.lambda_fm * terms['fm_loss']), rel=1e-6)
+
+
+def test_consistency_target_is_the_online_or_the_ema_copy(setup):
+    config, gctm, state, _ = setup
+    batch, _ = batch_of(config)
+    ema = jax.tree.map(lambda p: p + 0.01, state.params)
+    loss = {}
+    for target in configs.ConsistencyTarget:
+        tc = dataclasses.replace(config.train, target=target)
+        for name, teacher in (('same', state.params), ('moved', ema)):
+            terms = gctm_losses(gctm, tc, 2, state.params, teacher, batch, jax.random.PRNGKey(3), 4)[1]
+            loss[target, name] = float(terms['gctm_loss'])
+    # With EMA = params both read the same target; moving the EMA moves the EMA target further than the online
+    # one (which only sees the EMA through the teacher's ODE step to u).
+    assert loss['ema', 'same'] == pytest.approx(loss['online', 'same'], rel=1e-6)
+    assert loss['ema', 'moved'] != pytest.approx(loss['online', 'moved'], rel=1e-3)
+
+
+def test_ode_endpoint_term_is_the_jump_against_a_full_heun_solve(setup):
+    config, gctm, state, _ = setup
+    tc = dataclasses.replace(config.train, lambda_ode=0.5, ode_steps=3, ode_subbatch=2)
+    batch, _ = batch_of(config)
+    total, terms = gctm_losses(gctm, tc, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(1), 4)
+    rest = total - tc.lambda_ode * terms['ode_loss']
+    plain = gctm_losses(gctm, config.train, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(1), 4)[0]
+    assert float(rest) == pytest.approx(float(plain), rel=1e-5)
+    # The term itself: three Heun steps 1 -> t_2 -> t_1 -> 0 of the EMA denoiser, then the distance to G(x1, 1, 0).
+    x1 = jnp.asarray(np.random.default_rng(0).normal(size=(2, config.model.horizon, 4)), jnp.float32)
+    cond = condition(jnp.asarray(batch['start'][:2]), jnp.asarray(batch['goal'][:2]), jnp.full(2, 4))
+    grid = fm_time_grid(3, tc.sigma_min, tc.sigma_max, tc.rho)
+    x = x1
+    for t, u in ((grid[3], grid[2]), (grid[2], grid[1]), (grid[1], grid[0])):
+        x = heun_step(gctm.denoiser(state.ema_params, cond), x, jnp.full(2, t), jnp.full(2, u))
+    jump = gctm.G(state.params, x1, jnp.ones(2), jnp.zeros(2), cond)
+    expected = pseudo_huber(jump, x).mean()
+    got = ode_endpoint_loss(gctm, tc, state.params, state.ema_params, x1, cond)
+    assert float(got) == pytest.approx(float(expected), rel=1e-5) and float(got) > 0
 
 
 def test_ot_lowers_transport_cost(setup):

@@ -22,6 +22,11 @@ class ModelConfig:
     strides: tuple = (1, 4, 16)  # temporal strides of the training windows: dense and coarse levels, one model
 
 
+class ConsistencyTarget(enum.StrEnum):
+    ONLINE = 'online'  # G_sg(theta)(x_{t->u}, u, s): Eq. 11's stop-gradient copy of the trained parameters
+    EMA = 'ema'  # G_EMA(x_{t->u}, u, s): Alg. 1, line 15 (the paper's two statements differ)
+
+
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
     steps: int = 1_000_000  # (Table 4)
@@ -39,6 +44,10 @@ class TrainConfig:
     double_every: int = 100_000  # ... and doubles every 100k iterations (Table 4)
     n_max: int = 1024
     teacher_steps: int = 2  # at most this many Heun steps from t to u (the EMA teacher)
+    target: ConsistencyTarget = ConsistencyTarget.ONLINE  # whose G jumps the teacher's x_u on to s
+    lambda_ode: float = 0.0  # > 0: G(x1, 1, 0) also pulled to the EMA's FM ODE solution from x1 (not in the paper)
+    ode_steps: int = 16  # Heun steps of that solution (on the Karras grid)
+    ode_subbatch: int = 8  # samples per batch for it (a uniform sub-batch)
     ot: bool = True  # conditional OT pairing (False: the "w/o OT" ablation)
     ot_epsilon: float = 0.01
     ot_iterations: int = 30

@@ -21,7 +21,7 @@ from mcplanner.data.normalizer import Normalizer
 from mcplanner.data.sampler import GoalSampler
 from mcplanner.errors import UserError
 from mcplanner.training import checkpoint, critic_update
-from mcplanner.training.logger import MetricsLogger
+from mcplanner.training.logger import process_logger
 
 CHUNK = 250  # updates per jitted scan (one host round trip, one progress-bar tick)
 
@@ -80,7 +80,7 @@ def train_critic(config, observations, terminals, normalizer, workdir, show_prog
     state = sharding.replicate(state, mesh)
     goals = GoalSampler(observations, terminals, normalizer, cc.discount)
     scan = _scan_fn(cc)
-    logger = MetricsLogger(run_folder.path(workdir, run_folder.CRITIC_METRICS), resume_step=start)
+    logger = process_logger(run_folder.path(workdir, run_folder.CRITIC_METRICS), resume_step=start)
     t0 = time.time()
     bar = tqdm(total=cc.steps, initial=start, desc='train critic', unit='step', disable=not show_progress)
     step = start

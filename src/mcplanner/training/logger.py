@@ -3,6 +3,8 @@
 import csv
 import os
 
+from mcplanner import sharding
+
 
 class MetricsLogger:
     """Appends one row per logged step to `path`. On resume, rows past `resume_step` are dropped, so the CSV
@@ -60,6 +62,21 @@ class MetricsLogger:
             w.writeheader()
             w.writerows(rows)
         os.replace(tmp, self.path)
+
+
+class NullLogger:
+    """What processes other than the main one log to: nothing (one process writes the run's files)."""
+
+    def log(self, step, metrics):
+        pass
+
+
+def process_logger(path, resume_step=None, tensorboard_dir=None):
+    """A MetricsLogger on the main process, a NullLogger on the others: with several hosts only process 0
+    truncates, extends and appends the CSV."""
+    if not sharding.is_main_process():
+        return NullLogger()
+    return MetricsLogger(path, resume_step, tensorboard_dir)
 
 
 def read_csv(path):

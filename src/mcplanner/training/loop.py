@@ -19,7 +19,7 @@ from mcplanner.storage import read_json, write_json
 from mcplanner.training import checkpoint
 from mcplanner.training.components import critic_alongside, init_state, preconditioning_stats
 from mcplanner.training.critic_loop import train_critic
-from mcplanner.training.logger import MetricsLogger
+from mcplanner.training.logger import process_logger
 from mcplanner.training.update import update, validation_losses
 
 
@@ -184,7 +184,7 @@ class _Loop:
 
     def run(self, state, start_step, end, resume, tensorboard, show_progress, desc):
         tc = self.tc
-        logger = MetricsLogger(
+        logger = process_logger(
             run_folder.path(self.workdir, run_folder.METRICS),
             resume_step=start_step if resume else None,
             tensorboard_dir=run_folder.path(self.workdir, 'tb') if tensorboard else None,
@@ -242,8 +242,7 @@ class _Loop:
             vb = sharding.split(_as_jax(vb), self.mesh)
             val = validation_losses(state, vb, jax.random.PRNGKey(999), n=n, **self.static)
             host.update({k: float(v) for k, v in val.items()})
-        if sharding.is_main_process():
-            logger.log(done, host)
+        logger.log(done, host)
         bar.set_postfix(loss=f'{host["train/loss"]:.4f}', sps=f'{host["time/steps_per_s"]:.1f}')
 
     def _checkpoint(self, state, done):

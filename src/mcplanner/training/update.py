@@ -7,6 +7,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
+from mcplanner.configs import ConsistencyTarget
 from mcplanner.gctm.coupling import pair_latents
 from mcplanner.gctm.losses import control_orthogonality, pseudo_huber, squared_error
 from mcplanner.gctm.model import condition
@@ -49,6 +50,17 @@ def multi_scale_loss(gctm, params, x1, cond, coarse, subbatch, rng):
     return ((k_intervals - 1) * pseudo_huber(direct, chain)).mean()
 
 
+def ode_endpoint_loss(gctm, tc, params, ema_params, x1, cond):
+    """d(G(x1, 1, 0), ODE_EMA(x1; 1 -> 0)) on a uniform sub-batch: the one-step map the planner uses, tied to the
+    FM ODE it distils by a full `ode_steps`-step Heun solve of the EMA denoiser, not only by bootstrapped hops."""
+    m = min(tc.ode_subbatch, x1.shape[0])
+    xs, cs = x1[:m], cond[:m]
+    grid = fm_time_grid(tc.ode_steps, tc.sigma_min, tc.sigma_max, tc.rho)[::-1]
+    schedule = jnp.broadcast_to(grid[:, None], (grid.shape[0], m))
+    solution = jax.lax.stop_gradient(heun_solve(gctm.denoiser(ema_params, cs), xs, schedule))
+    return pseudo_huber(gctm.G(params, xs, jnp.ones((m,)), jnp.zeros((m,)), cs), solution).mean()
+
+
 def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
     """Per-term losses (means over the batch or sub-batch) and diagnostics; `n` is the grid size N (static)."""
     tc = train_config
@@ -75,7 +87,8 @@ def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
     x_t = interpolate(x0, x1, t)
     schedule = jnp.stack([grid[jnp.maximum(i_t - j, i_u)] for j in range(tc.teacher_steps + 1)])
     x_u = jax.lax.stop_gradient(heun_solve(gctm.denoiser(ema_params, cond), x_t, schedule))
-    target = jax.lax.stop_gradient(gctm.G(params, x_u, u, s, cond))
+    target_params = ema_params if tc.target == ConsistencyTarget.EMA else params
+    target = jax.lax.stop_gradient(gctm.G(target_params, x_u, u, s, cond))
     consistency = pseudo_huber(gctm.G(params, x_t, t, s, cond), target)
 
     terms = {'gctm_loss': consistency.mean(), 'fm_loss': fm.mean()}
@@ -91,6 +104,9 @@ def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
         plan = lambda e: gctm.G(params, base[:m] + e, ones, zeros, cond[:m])  # noqa: E731
         terms['ctrl_loss'] = control_orthogonality(plan, eps[:m], k_ctrl, tc.ctrl_normalized).mean()
         total = total + tc.lambda_ctrl * terms['ctrl_loss']
+    if tc.lambda_ode > 0:
+        terms['ode_loss'] = ode_endpoint_loss(gctm, tc, params, ema_params, x1, cond)
+        total = total + tc.lambda_ode * terms['ode_loss']
     terms['loss'] = total
     terms['transport_cost'] = squared_error(x0, x1).mean()
     return total, terms
