@@ -18,7 +18,7 @@ from mcplanner.gctm.time_grid import fm_time_grid
 from mcplanner.training import loop
 from mcplanner.training.components import init_state, load_trained
 from mcplanner.training.logger import read_csv
-from mcplanner.training.update import gctm_losses, multi_scale_loss, ode_endpoint_loss, update
+from mcplanner.training.update import gctm_losses, ode_endpoint_loss, update
 
 
 def batch_of(config, b=8, obs_dim=2, act_dim=2, seed=0):
@@ -121,23 +121,6 @@ def test_ode_endpoint_term_is_the_jump_against_a_full_heun_solve(setup):
     expected = pseudo_huber(jump, x).mean()
     got = ode_endpoint_loss(gctm, tc, state.params, state.ema_params, x1, cond)
     assert float(got) == pytest.approx(float(expected), rel=1e-5) and float(got) > 0
-
-
-def test_ms_chain_as_target_keeps_the_value_and_stops_its_gradient(setup):
-    config, gctm, state, _ = setup
-    x1 = jnp.asarray(np.random.default_rng(1).normal(size=(4, config.model.horizon, 4)), jnp.float32)
-    batch, _ = batch_of(config, b=4)
-    cond = condition(jnp.asarray(batch['start']), jnp.asarray(batch['goal']), jnp.full(4, 4))
-    coarse = jnp.asarray(config.train.coarse_grid)
-
-    def loss(p, fixed):
-        return multi_scale_loss(gctm, p, x1, cond, coarse, 4, jax.random.PRNGKey(0), chain_as_target=fixed)
-
-    assert float(loss(state.params, True)) == pytest.approx(float(loss(state.params, False)), rel=1e-6)
-    g_fixed, g_both = (jax.grad(loss)(state.params, f) for f in (True, False))
-    diff = jax.tree.map(lambda a, b: float(jnp.abs(a - b).max()), g_fixed, g_both)
-    diff = max(jax.tree.leaves(diff))
-    assert diff > 1e-6
 
 
 def test_ot_lowers_transport_cost(setup):

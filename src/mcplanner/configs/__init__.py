@@ -54,7 +54,6 @@ class TrainConfig:
     use_ms: bool = True  # False: "w/o L_MS"
     use_ctrl: bool = True  # False: "w/o L_ctrl"
     ctrl_normalized: bool = False  # True: squared cosine of Jacobian column groups (scale-free), not Eq. 14's dots
-    ms_chain_target: bool = False  # True: L_MS's chain is a stop-gradient target, as L_GCTM's is (Eq. 13 trains both)
     ms_subbatch: int = 16  # samples per batch for L_MS (unbiased: a uniform sub-batch and one random interval)
     ctrl_subbatch: int = 16  # samples per batch for L_ctrl (unbiased: a uniform sub-batch)
     split_at_jumps: bool = True  # windows never straddle a teleport in the data (data/jumps.split; not in paper)

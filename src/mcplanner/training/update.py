@@ -35,10 +35,9 @@ def make_optimizer(train_config):
     return optax.chain(optax.clip_by_global_norm(train_config.grad_clip), optax.adam(lr))
 
 
-def multi_scale_loss(gctm, params, x1, cond, coarse, subbatch, rng, chain_as_target=False):
+def multi_scale_loss(gctm, params, x1, cond, coarse, subbatch, rng):
     """L_MS (Eq. 13) on a uniform sub-batch, one interval per sample: (K - 1) * d_i is unbiased for the sum over
-    i (the i = 0 term is identically zero, since G(x, 1, 1) = x). Direct and inner queries share one call.
-    `chain_as_target`: no gradient through the two-jump chain, so that only the long jump moves to meet it."""
+    i (the i = 0 term is identically zero, since G(x, 1, 1) = x). Direct and inner queries share one call."""
     m = min(subbatch, x1.shape[0])
     k_intervals = coarse.shape[0] - 1
     i = jax.random.randint(rng, (m,), 1, k_intervals)
@@ -48,8 +47,6 @@ def multi_scale_loss(gctm, params, x1, cond, coarse, subbatch, rng, chain_as_tar
     both = gctm.G(params, twice(xs, xs), twice(t0, t0), twice(coarse[i + 1], coarse[i]), twice(cs, cs))
     direct, inner = both[:m], both[m:]
     chain = gctm.G(params, inner, coarse[i], coarse[i + 1], cs)
-    if chain_as_target:
-        chain = jax.lax.stop_gradient(chain)
     return ((k_intervals - 1) * pseudo_huber(direct, chain)).mean()
 
 
@@ -98,9 +95,7 @@ def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
     total = terms['gctm_loss'] + tc.lambda_fm * terms['fm_loss']
 
     if tc.use_ms:
-        terms['ms_loss'] = multi_scale_loss(
-            gctm, params, x1, cond, jnp.asarray(tc.coarse_grid), tc.ms_subbatch, k_ms, tc.ms_chain_target
-        )
+        terms['ms_loss'] = multi_scale_loss(gctm, params, x1, cond, jnp.asarray(tc.coarse_grid), tc.ms_subbatch, k_ms)
         total = total + tc.lambda_ms * terms['ms_loss']
     if tc.use_ctrl:
         # L_ctrl (Eq. 14) on a uniform sub-batch, through the one-step plan tau(eps) = G(prior + eps, 1, 0).
