@@ -77,6 +77,34 @@ def planned_episodes(trained, overrides, envs, resets, seed, max_steps):
     return run_planned_episodes(make_planner(trained, config), trained, envs, resets, seed, max_steps, False)
 
 
+def validation_windows(trained, dataset_dir=None):
+    """The run's validation split as windows at its strides, in its normalization (default: the folder it
+    trained from)."""
+    from mcplanner.data import files
+    from mcplanner.data.sampler import WindowSampler
+
+    _, val = files.load_pair(trained.dataset, dataset_dir or trained.dataset_dir)
+    mc = trained.config.model
+    return WindowSampler(
+        val['observations'], val['actions'], val['terminals'], mc.horizon, mc.strides, trained.normalizer
+    )
+
+
+def validation_queries(trained, windows, stride, q):
+    """q in-distribution queries at `stride`, the same for every run of a dataset (window draw seeded by the
+    stride, latent by PRNGKey(0)): (windows batch, prior x1 [q, H, D], condition)."""
+    from mcplanner.gctm.model import condition
+    from mcplanner.gctm.prior import linear_prior
+
+    rng = np.random.default_rng(stride)
+    b = windows.windows(rng.choice(windows._valid_starts[windows.strides.index(stride)], q), np.full(q, stride))
+    s, g = jnp.asarray(b.start), jnp.asarray(b.goal)
+    h, d = trained.config.model.horizon, trained.obs_dim + trained.act_dim
+    noise = jax.random.normal(jax.random.PRNGKey(0), (q, h, d))
+    x1 = linear_prior(s, g, h, trained.act_dim) + trained.config.model.prior_sigma * noise
+    return b, x1, condition(s, g, jnp.full(q, stride))
+
+
 def run_parser(doc, overrides=False, many=False):
     """The arguments every bench on trained runs shares: --checkpoint RUN (several with `many`: one per training
     seed), --out JSON (and --set overrides)."""

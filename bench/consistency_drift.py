@@ -13,22 +13,17 @@ step at the end.
 
 import sys
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 from mcplanner import hardware
-from mcplanner.data import files
-from mcplanner.data.sampler import WindowSampler
-from mcplanner.gctm.model import condition
 from mcplanner.gctm.ode import heun_step
-from mcplanner.gctm.prior import linear_prior
 from mcplanner.gctm.time_grid import fm_time_grid
 from mcplanner.storage import write_json
 from mcplanner.training.components import load_trained
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
-from common import run_parser  # noqa: E402
+from common import run_parser, validation_queries, validation_windows  # noqa: E402
 
 
 def ode_path(tm, x1, cond, grid):
@@ -78,19 +73,14 @@ def main():
     p.add_argument('--dataset-dir', default=None, help='default: the folder the run trained from')
     args = p.parse_args()
     tm = load_trained(args.checkpoint)
-    _, val = files.load_pair(tm.dataset, args.dataset_dir or tm.dataset_dir)
-    h, q, tc = tm.config.model.horizon, args.queries, tm.config.train
-    ws = WindowSampler(val['observations'], val['actions'], val['terminals'], h, tm.config.model.strides, tm.normalizer)
+    q, tc = args.queries, tm.config.train
+    ws = validation_windows(tm, args.dataset_dir)
     grid = [float(t) for t in fm_time_grid(args.ode_steps, tc.sigma_min, tc.sigma_max, tc.rho)[::-1]]
     out = {'checkpoint': args.checkpoint, 'step': tm.step, 'dataset': tm.dataset, 'queries_per_stride': q}
     out['by_stride'] = {}
     for stride in (int(k) for k in args.strides.split(',')):
-        rng = np.random.default_rng(stride)
-        b = ws.windows(rng.choice(ws._valid_starts[ws.strides.index(stride)], q), np.full(q, stride))
-        s, g = jnp.asarray(b.start), jnp.asarray(b.goal)
-        noise = jax.random.normal(jax.random.PRNGKey(0), (q, h, tm.obs_dim + tm.act_dim))
-        x1 = linear_prior(s, g, h, tm.act_dim) + tm.config.model.prior_sigma * noise
-        rows, ode_norm = drift_rows(tm, x1, condition(s, g, jnp.full(q, stride)), grid)
+        _, x1, cond = validation_queries(tm, ws, stride, q)
+        rows, ode_norm = drift_rows(tm, x1, cond, grid)
         out['by_stride'][str(stride)] = {'ode_endpoint_action_norm': ode_norm, 'rows': rows}
         print(f'stride {stride}: ODE endpoint |a| {ode_norm:.3f}')
         for r in rows:

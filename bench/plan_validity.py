@@ -11,23 +11,18 @@ averages over paths it cannot tell apart plans shorter actions than the data's.
 
 import sys
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 from mcplanner import hardware
-from mcplanner.data import files
 from mcplanner.data.maze_geometry import MazeGeometry
-from mcplanner.data.sampler import WindowSampler
 from mcplanner.evaluation.protocol import make_eval_env
-from mcplanner.gctm.model import condition
-from mcplanner.gctm.prior import linear_prior
 from mcplanner.planners.baselines.flow_matching import euler_sample
 from mcplanner.storage import write_json
 from mcplanner.training.components import load_trained
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
-from common import run_parser  # noqa: E402
+from common import run_parser, validation_queries, validation_windows  # noqa: E402
 
 
 def main():
@@ -40,19 +35,12 @@ def main():
     geo = MazeGeometry.from_env(env)
     env.close()
     norm = tm.normalizer
-    _, val = files.load_pair(tm.dataset, args.dataset_dir or tm.dataset_dir)
-    h, q = tm.config.model.horizon, args.queries
-    ws = WindowSampler(val['observations'], val['actions'], val['terminals'], h, tm.config.model.strides, norm)
+    q = args.queries
+    ws = validation_windows(tm, args.dataset_dir)
     one = jnp.ones(q)
     rows = {}
     for stride in ws.strides:
-        rng = np.random.default_rng(stride)
-        b = ws.windows(rng.choice(ws._valid_starts[ws.strides.index(stride)], q), np.full(q, stride))
-        s, g = jnp.asarray(b.start), jnp.asarray(b.goal)
-        x1 = linear_prior(s, g, h, tm.act_dim) + tm.config.model.prior_sigma * jax.random.normal(
-            jax.random.PRNGKey(0), (q, h, tm.obs_dim + tm.act_dim)
-        )
-        c = condition(s, g, jnp.full(q, stride))
+        b, x1, c = validation_queries(tm, ws, stride, q)
         G = lambda x, t, u, c=c: tm.gctm.G(tm.params, x, t * one, u * one, c)  # noqa: E731
         plans = {
             'data': b.states,
