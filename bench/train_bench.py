@@ -3,11 +3,13 @@
     python bench/train_bench.py [--configs cpu paper] [--out docs/results/train_bench.json]
 
 Prints steps/s for each config, FLOPs per update (XLA cost analysis), the fraction of this machine's measured
-float32 matmul peak, and the MCPlanner / FM update-cost ratio.
+float32 matmul peak, the MCPlanner / FM update-cost ratio, and what each part of the update costs (the ms saved
+by dropping it: OT pairing, L_MS, L_ctrl, L_FM; timed interleaved with the full update).
 """
 
 import argparse
 import dataclasses
+import functools
 import json
 import sys
 import time
@@ -69,6 +71,35 @@ def bench_config(name, repeats):
     }
 
 
+# Each variant drops one part of the update; its saving against the full update is that part's cost.
+WITHOUT = {
+    'ot_pairing': {'ot': False},
+    'ms_loss': {'use_ms': False},
+    'ctrl_loss': {'use_ctrl': False},
+    'fm_loss': {'lambda_fm': 0.0},
+}
+
+
+def term_costs(name, repeats):
+    """ms per update of the `cpu`-style update with each part dropped, timed interleaved with the full one."""
+    config = configs.load(name)
+    config = dataclasses.replace(config, critic=dataclasses.replace(config.critic, enabled=False))
+    stats = uniform_stats(config.model.strides, OBS_DIM + ACT_DIM)
+    gctm = make_gctm(config.model, OBS_DIM, OBS_DIM + ACT_DIM, stats)
+    batch, goal_batch = synthetic_batches(
+        np.random.default_rng(0), config.train.batch_size, config.model.horizon, OBS_DIM, ACT_DIM, config.model.strides
+    )
+    state, tx = init_state(config, gctm, OBS_DIM, ACT_DIM)
+    fns = {}
+    for part, change in {'full': {}, **WITHOUT}.items():
+        tc = dataclasses.replace(config.train, **change)
+        static = dict(gctm=gctm, tx=tx, train_config=tc, act_dim=ACT_DIM, n=tc.n0, critic_config=config.critic)
+        fns[part] = functools.partial(lambda st: update(state, batch, goal_batch, **st)[1]['train/loss'], static)
+    seconds = time_calls(fns, repeats)
+    full = seconds.pop('full')
+    return {'full_ms': 1000 * full, 'saved_ms_without': {k: 1000 * (full - v) for k, v in seconds.items()}}
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--configs', nargs='+', default=['cpu', 'paper'])
@@ -84,6 +115,8 @@ def main():
     peak = matmul_peak_flops()
     rows = [bench_config(name, args.repeats) for name in args.configs]
     for r in rows:
+        r['term_costs'] = term_costs(r['config'], args.repeats)
+    for r in rows:
         achieved = (
             r['flops_per_update']['mcplanner'] * r['steps_per_s']['mcplanner']
             if r['flops_per_update']['mcplanner']
@@ -97,6 +130,8 @@ def main():
             f'{(r["flops_per_update"]["mcplanner"] or 0) / 1e9:.3f} GFLOP/update  '
             f'{100 * (r["fraction_of_peak"] or 0):.1f}% of peak'
         )
+        saved = ', '.join(f'{k} {v:.1f}' for k, v in r['term_costs']['saved_ms_without'].items())
+        print(f'       ms saved per update without: {saved} (of {r["term_costs"]["full_ms"]:.1f})')
     print(f'measured float32 matmul peak: {peak / 1e9:.1f} GFLOP/s')
     out = {
         **hardware.provenance(),

@@ -131,6 +131,10 @@ def test_main_job_runs_with_the_critic_phase(tmp_path, data_dir, capsys):
     r = json.load(open(os.path.join(workdir, 'eval', 'results.json')))
     assert set(r['per_task_success']) == {f'task{k}' for k in range(1, 6)} and r['episodes_per_task'] == 1
     assert '| pointmaze | medium-navigate-v0 |' in out
+    job = json.load(open(os.path.join(workdir, 'main_job.json')))
+    assert set(job['minutes']) == {'data', 'train', 'eval'} and job['data'] == 'exists'
+    assert job['minutes_total'] == pytest.approx(sum(job['minutes'].values()), abs=0.02)
+    assert job['overall_success'] == r['overall_success_mean'] and job['training_resumed'] is False
 
 
 def test_benchmark_provenance_records_the_exact_command(monkeypatch):

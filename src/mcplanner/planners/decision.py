@@ -88,7 +88,9 @@ def coarse_plan(planner, obs, target, stride, rng, warm, needed):
     b = obs.shape[0]
     return jax.lax.cond(
         jnp.any(needed),
-        lambda: plan(planner, obs, target, stride, rng, warm=warm),
+        # A decision reads only the chosen plan's states, so the hierarchy's intermediate queries (pictures of
+        # one plan, mcplanner.synthesize) are not computed here.
+        lambda: plan(planner, obs, target, stride, rng, warm=warm, with_hierarchy=False),
         lambda: skipped_plan(planner, b, warm),
     )
 

@@ -215,9 +215,12 @@ class _Loop:
         bar.close()
 
     def _batches(self, step):
-        """The step's window and goal batches, split over the mesh."""
+        """The step's window batch and, for a critic trained inside the update, its goal batch (else None), split
+        over the mesh. Each comes from its own RNG stream, so either is the same with or without the other."""
         tc = self.tc
         wb = self.data.windows.sample(batch_rng(tc.seed, step, 0), tc.batch_size)
+        if not critic_alongside(self.config):
+            return sharding.split(_as_jax(wb), self.mesh), None
         gb = self.data.goals.sample(batch_rng(tc.seed, step, 1), tc.batch_size)
         return sharding.split(_as_jax(wb), self.mesh), sharding.split(_as_jax(gb), self.mesh)
 
