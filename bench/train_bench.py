@@ -9,7 +9,6 @@ by dropping it: OT pairing, L_MS, L_ctrl, L_FM; timed interleaved with the full 
 
 import argparse
 import dataclasses
-import functools
 import json
 import sys
 import time
@@ -28,6 +27,15 @@ sys.path.insert(0, __file__.rsplit('/', 1)[0])
 from common import flops_of, matmul_peak_flops, synthetic_batches, time_calls  # noqa: E402
 
 OBS_DIM, ACT_DIM = 2, 2  # pointmaze
+
+
+# Each variant drops one part of the update; its saving against the full update is that part's cost.
+WITHOUT = {
+    'ot_pairing': {'ot': False},
+    'ms_loss': {'use_ms': False},
+    'ctrl_loss': {'use_ctrl': False},
+    'fm_loss': {'lambda_fm': 0.0},
+}
 
 
 def bench_config(name, repeats):
@@ -55,7 +63,14 @@ def bench_config(name, repeats):
         ],
         'fm': lambda: fm_update(state_nc.params, state_nc.opt_state, batch, key, gctm=gctm, tx=tx, act_dim=ACT_DIM)[2],
     }
+    for part, change in WITHOUT.items():  # the same update with one part dropped, in the same interleaved rounds
+        tc = dataclasses.replace(config.train, **change)
+        fns[f'without {part}'] = lambda tc=tc: update(
+            state_nc, batch, goal_batch, critic_config=config.critic, **{**static, 'train_config': tc}
+        )[1]['train/loss']
     seconds = time_calls(fns, repeats)
+    full = seconds['mcplanner']
+    saved = {part: 1000 * (full - seconds.pop(f'without {part}')) for part in WITHOUT}
     flops_mc = flops_of(update, state_nc, batch, goal_batch, critic_config=config.critic, **static)
     flops_fm = flops_of(fm_update, state_nc.params, state_nc.opt_state, batch, key, gctm=gctm, tx=tx, act_dim=ACT_DIM)
     return {
@@ -68,36 +83,8 @@ def bench_config(name, repeats):
         'update_cost_ratio_vs_fm': seconds['mcplanner'] / seconds['fm'],
         'flops_per_update': {'mcplanner': flops_mc, 'fm': flops_fm},
         'flops_ratio_vs_fm': (flops_mc / flops_fm) if flops_mc and flops_fm else None,
+        'term_costs': {'full_ms': 1000 * full, 'saved_ms_without': saved},
     }
-
-
-# Each variant drops one part of the update; its saving against the full update is that part's cost.
-WITHOUT = {
-    'ot_pairing': {'ot': False},
-    'ms_loss': {'use_ms': False},
-    'ctrl_loss': {'use_ctrl': False},
-    'fm_loss': {'lambda_fm': 0.0},
-}
-
-
-def term_costs(name, repeats):
-    """ms per update of the `cpu`-style update with each part dropped, timed interleaved with the full one."""
-    config = configs.load(name)
-    config = dataclasses.replace(config, critic=dataclasses.replace(config.critic, enabled=False))
-    stats = uniform_stats(config.model.strides, OBS_DIM + ACT_DIM)
-    gctm = make_gctm(config.model, OBS_DIM, OBS_DIM + ACT_DIM, stats)
-    batch, goal_batch = synthetic_batches(
-        np.random.default_rng(0), config.train.batch_size, config.model.horizon, OBS_DIM, ACT_DIM, config.model.strides
-    )
-    state, tx = init_state(config, gctm, OBS_DIM, ACT_DIM)
-    fns = {}
-    for part, change in {'full': {}, **WITHOUT}.items():
-        tc = dataclasses.replace(config.train, **change)
-        static = dict(gctm=gctm, tx=tx, train_config=tc, act_dim=ACT_DIM, n=tc.n0, critic_config=config.critic)
-        fns[part] = functools.partial(lambda st: update(state, batch, goal_batch, **st)[1]['train/loss'], static)
-    seconds = time_calls(fns, repeats)
-    full = seconds.pop('full')
-    return {'full_ms': 1000 * full, 'saved_ms_without': {k: 1000 * (full - v) for k, v in seconds.items()}}
 
 
 def main():
@@ -114,8 +101,6 @@ def main():
     t0 = time.time()
     peak = matmul_peak_flops()
     rows = [bench_config(name, args.repeats) for name in args.configs]
-    for r in rows:
-        r['term_costs'] = term_costs(r['config'], args.repeats)
     for r in rows:
         achieved = (
             r['flops_per_update']['mcplanner'] * r['steps_per_s']['mcplanner']

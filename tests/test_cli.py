@@ -7,6 +7,7 @@ import sys
 
 import pytest
 
+from mcplanner import run_folder
 from mcplanner.cli.main import main
 
 SUBCOMMANDS = ['data', 'train', 'eval', 'plan', 'bench', 'report', 'run']
@@ -131,7 +132,7 @@ def test_main_job_runs_with_the_critic_phase(tmp_path, data_dir, capsys):
     r = json.load(open(os.path.join(workdir, 'eval', 'results.json')))
     assert set(r['per_task_success']) == {f'task{k}' for k in range(1, 6)} and r['episodes_per_task'] == 1
     assert '| pointmaze | medium-navigate-v0 |' in out
-    job = json.load(open(os.path.join(workdir, 'main_job.json')))
+    job = json.load(open(run_folder.path(workdir, run_folder.MAIN_JOB)))
     assert set(job['minutes']) == {'data', 'train', 'eval'} and job['data'] == 'exists'
     assert job['minutes_total'] == pytest.approx(sum(job['minutes'].values()), abs=0.02)
     assert job['overall_success'] == r['overall_success_mean'] and job['training_resumed'] is False

@@ -10,6 +10,7 @@ read or write there, in one place.
     routing/             the routing layer's files, drawn from the training data on first use
                          (planners/routing/run_files.py)
     eval/                the default output of `mcplanner eval` and `mcplanner run`
+    main_job.json        `mcplanner run`'s minutes per stage and its success
 """
 
 import os
@@ -21,6 +22,7 @@ METRICS = 'metrics.csv'
 CRITIC_METRICS = 'critic_metrics.csv'
 CLOCK = 'train_clock.json'
 EVAL = 'eval'
+MAIN_JOB = 'main_job.json'
 ROUTING = 'routing'
 
 

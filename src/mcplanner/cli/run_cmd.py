@@ -1,6 +1,5 @@
 """`mcplanner run`: the main job on the embedded default, data -> train -> eval -> report, resumable."""
 
-import os
 import time
 
 from mcplanner import hardware, run_folder
@@ -78,7 +77,7 @@ def write_stage_minutes(workdir, minutes, data_status, resumed, summary):
     """`RUN/main_job.json`: this call's minutes per stage beside its success, so that the README's timing of the
     main job is a file the job wrote (a stage that found its output already there counts its check only)."""
     write_json(
-        os.path.join(workdir, 'main_job.json'),
+        run_folder.path(workdir, run_folder.MAIN_JOB),
         {
             **hardware.provenance(),
             'minutes': minutes,
