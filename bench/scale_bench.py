@@ -27,7 +27,7 @@ def measure(config_name, devices, repeats):
     from mcplanner import configs, sharding
     from mcplanner.gctm.model import make_gctm, uniform_stats
     from mcplanner.training.components import init_state
-    from mcplanner.training.update import update
+    from mcplanner.training.update import step_grid, update
 
     sys.path.insert(0, HERE)
     from common import synthetic_batches, time_calls
@@ -43,8 +43,9 @@ def measure(config_name, devices, repeats):
         np.random.default_rng(0), config.train.batch_size, config.model.horizon, obs_dim, act_dim, config.model.strides
     )
     batch, goals = sharding.split((batch, goals), mesh)
-    static = dict(gctm=gctm, tx=tx, train_config=config.train, critic_config=config.critic, act_dim=act_dim, n=4)
-    seconds = time_calls({'update': lambda: update(state, batch, goals, **static)[1]['train/loss']}, repeats)
+    static = dict(gctm=gctm, tx=tx, train_config=config.train, critic_config=config.critic, act_dim=act_dim)
+    grid = step_grid(config.train, config.train.n0)
+    seconds = time_calls({'update': lambda: update(state, batch, goals, grid, **static)[1]['train/loss']}, repeats)
     return {'devices': mesh.size, 'platform': jax.default_backend(), 'steps_per_s': 1.0 / seconds['update']}
 
 

@@ -21,7 +21,7 @@ from mcplanner.gctm.model import make_gctm, uniform_stats
 from mcplanner.planners.baselines.flow_matching import fm_update
 from mcplanner.storage import write_json
 from mcplanner.training.components import init_state
-from mcplanner.training.update import update
+from mcplanner.training.update import step_grid, update
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
 from common import flops_of, matmul_peak_flops, synthetic_batches, time_calls  # noqa: E402
@@ -52,13 +52,14 @@ def bench_config(name, repeats):
     )
     state_nc, tx = init_state(no_critic, gctm, OBS_DIM, ACT_DIM)
     state_c, _ = init_state(alongside, gctm, OBS_DIM, ACT_DIM)
-    static = dict(gctm=gctm, tx=tx, train_config=config.train, act_dim=ACT_DIM, n=config.train.n0)
+    static = dict(gctm=gctm, tx=tx, train_config=config.train, act_dim=ACT_DIM)
+    grid = step_grid(config.train, config.train.n0)
     key = jax.random.PRNGKey(0)
     fns = {
-        'mcplanner': lambda: update(state_nc, batch, goal_batch, critic_config=config.critic, **static)[1][
+        'mcplanner': lambda: update(state_nc, batch, goal_batch, grid, critic_config=config.critic, **static)[1][
             'train/loss'
         ],
-        'mcplanner+critic': lambda: update(state_c, batch, goal_batch, critic_config=config.critic, **static)[1][
+        'mcplanner+critic': lambda: update(state_c, batch, goal_batch, grid, critic_config=config.critic, **static)[1][
             'train/loss'
         ],
         'fm': lambda: fm_update(state_nc.params, state_nc.opt_state, batch, key, gctm=gctm, tx=tx, act_dim=ACT_DIM)[2],
@@ -66,12 +67,12 @@ def bench_config(name, repeats):
     for part, change in WITHOUT.items():  # the same update with one part dropped, in the same interleaved rounds
         tc = dataclasses.replace(config.train, **change)
         fns[f'without {part}'] = lambda tc=tc: update(
-            state_nc, batch, goal_batch, critic_config=config.critic, **{**static, 'train_config': tc}
+            state_nc, batch, goal_batch, grid, critic_config=config.critic, **{**static, 'train_config': tc}
         )[1]['train/loss']
     seconds = time_calls(fns, repeats)
     full = seconds['mcplanner']
     saved = {part: 1000 * (full - seconds.pop(f'without {part}')) for part in WITHOUT}
-    flops_mc = flops_of(update, state_nc, batch, goal_batch, critic_config=config.critic, **static)
+    flops_mc = flops_of(update, state_nc, batch, goal_batch, grid, critic_config=config.critic, **static)
     flops_fm = flops_of(fm_update, state_nc.params, state_nc.opt_state, batch, key, gctm=gctm, tx=tx, act_dim=ACT_DIM)
     return {
         'config': name,

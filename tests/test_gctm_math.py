@@ -10,7 +10,7 @@ from mcplanner.gctm.losses import control_orthogonality, pseudo_huber, squared_e
 from mcplanner.gctm.ode import heun_solve, heun_step
 from mcplanner.gctm.parametrization import G_from_g, preconditioning
 from mcplanner.gctm.prior import interpolate, linear_prior
-from mcplanner.gctm.time_grid import fm_time_grid, karras_sigmas, num_steps
+from mcplanner.gctm.time_grid import fm_time_grid, karras_sigmas, num_steps, train_grid
 
 
 def test_G_identity_at_s_equals_t_and_g_at_s_zero():
@@ -34,6 +34,15 @@ def test_time_grid_endpoints_and_monotone():
     assert s[0] == pytest.approx(0.002, rel=1e-5) and s[-1] == pytest.approx(80.0, rel=1e-5)
     t = np.asarray(fm_time_grid(4))
     assert t[1] == pytest.approx(s[1] / (1 + s[1]), rel=1e-6)
+
+
+def test_train_grid_is_the_grid_padded_with_ones():
+    grid = train_grid(8, 17)
+    np.testing.assert_array_equal(grid.times[:9], np.asarray(fm_time_grid(8)))
+    np.testing.assert_array_equal(grid.times[9:], np.ones(8, np.float32))
+    assert grid.times.dtype == np.float32 and int(grid.n) == 8
+    with pytest.raises(ValueError, match='N = 16 needs length >= 17'):
+        train_grid(16, 16)
 
 
 def test_num_steps_doubles():

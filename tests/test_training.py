@@ -18,7 +18,11 @@ from mcplanner.gctm.time_grid import fm_time_grid
 from mcplanner.training import loop
 from mcplanner.training.components import init_state, load_trained
 from mcplanner.training.logger import read_csv
-from mcplanner.training.update import gctm_losses, ode_endpoint_loss, update
+from mcplanner.training.update import gctm_losses, ode_endpoint_loss, step_grid, update
+
+
+def grid4(config):
+    return step_grid(config.train, 4)
 
 
 def batch_of(config, b=8, obs_dim=2, act_dim=2, seed=0):
@@ -55,16 +59,18 @@ def test_no_gradient_into_ema_teacher(setup):
     batch, _ = batch_of(config)
     # Perturb the EMA params so that the teacher differs from the student, then differentiate w.r.t. the EMA.
     ema = jax.tree.map(lambda p: p + 0.01, state.params)
-    grads = jax.grad(lambda e: gctm_losses(gctm, config.train, 2, state.params, e, batch, jax.random.PRNGKey(0), 4)[0])(
-        ema
-    )
+    grads = jax.grad(
+        lambda e: gctm_losses(gctm, config.train, 2, state.params, e, batch, jax.random.PRNGKey(0), grid4(config))[0]
+    )(ema)
     assert all(float(jnp.abs(g).max()) == 0.0 for g in jax.tree.leaves(grads))
 
 
 def test_all_loss_terms_present_and_finite(setup):
     config, gctm, state, _ = setup
     batch, _ = batch_of(config)
-    total, terms = gctm_losses(gctm, config.train, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(1), 4)
+    total, terms = gctm_losses(
+        gctm, config.train, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(1), grid4(config)
+    )
     for k in ('gctm_loss', 'fm_loss', 'ms_loss', 'ctrl_loss', 'loss'):
         assert np.isfinite(float(terms[k]))
     tc = config.train
@@ -81,7 +87,7 @@ def test_ablation_switches_drop_terms(setup):
     config, gctm, state, _ = setup
     tc = dataclasses.replace(config.train, use_ms=False, use_ctrl=False, ot=False)
     batch, _ = batch_of(config)
-    total, terms = gctm_losses(gctm, tc, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(1), 4)
+    total, terms = gctm_losses(gctm, tc, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(1), grid4(config))
     assert 'ms_loss' not in terms and 'ctrl_loss' not in terms
     assert float(total) == pytest.approx(float(terms['gctm_loss'] + tc.lambda_fm * terms['fm_loss']), rel=1e-6)
 
@@ -94,7 +100,7 @@ def test_consistency_target_is_the_online_or_the_ema_copy(setup):
     for target in configs.ConsistencyTarget:
         tc = dataclasses.replace(config.train, target=target)
         for name, teacher in (('same', state.params), ('moved', ema)):
-            terms = gctm_losses(gctm, tc, 2, state.params, teacher, batch, jax.random.PRNGKey(3), 4)[1]
+            terms = gctm_losses(gctm, tc, 2, state.params, teacher, batch, jax.random.PRNGKey(3), grid4(config))[1]
             loss[target, name] = float(terms['gctm_loss'])
     # With EMA = params both read the same target; moving the EMA moves the EMA target further than the online
     # one (which only sees the EMA through the teacher's ODE step to u).
@@ -106,9 +112,11 @@ def test_ode_endpoint_term_is_the_jump_against_a_full_heun_solve(setup):
     config, gctm, state, _ = setup
     tc = dataclasses.replace(config.train, lambda_ode=0.5, ode_steps=3, ode_subbatch=2)
     batch, _ = batch_of(config)
-    total, terms = gctm_losses(gctm, tc, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(1), 4)
+    total, terms = gctm_losses(gctm, tc, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(1), grid4(config))
     rest = total - tc.lambda_ode * terms['ode_loss']
-    plain = gctm_losses(gctm, config.train, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(1), 4)[0]
+    plain = gctm_losses(
+        gctm, config.train, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(1), grid4(config)
+    )[0]
     assert float(rest) == pytest.approx(float(plain), rel=1e-5)
     # The term itself: three Heun steps 1 -> t_2 -> t_1 -> 0 of the EMA denoiser, then the distance to G(x1, 1, 0).
     x1 = jnp.asarray(np.random.default_rng(0).normal(size=(2, config.model.horizon, 4)), jnp.float32)
@@ -130,7 +138,7 @@ def test_ot_lowers_transport_cost(setup):
     for ot in (True, False):
         tc = dataclasses.replace(config.train, ot=ot)
         vals = [
-            gctm_losses(gctm, tc, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(i), 4)[1][
+            gctm_losses(gctm, tc, 2, state.params, state.ema_params, batch, jax.random.PRNGKey(i), grid4(config))[1][
                 'transport_cost'
             ]
             for i in range(4)
@@ -140,8 +148,19 @@ def test_ot_lowers_transport_cost(setup):
 
 
 def _update(config, gctm, tx, state, batch, goal_batch):
-    kw = dict(gctm=gctm, tx=tx, train_config=config.train, critic_config=config.critic, act_dim=2, n=4)
-    return update(state, batch, goal_batch, **kw)
+    kw = dict(gctm=gctm, tx=tx, train_config=config.train, critic_config=config.critic, act_dim=2)
+    return update(state, batch, goal_batch, grid4(config), **kw)
+
+
+def test_doubling_n_reuses_the_compiled_update(setup):
+    config, gctm, state, tx = setup
+    batch, goal_batch = batch_of(config)
+    kw = dict(gctm=gctm, tx=tx, train_config=config.train, critic_config=config.critic, act_dim=2)
+    state, m4 = update(state, batch, goal_batch, step_grid(config.train, 4), **kw)
+    compiled = update._cache_size()
+    _, m8 = update(state, batch, goal_batch, step_grid(config.train, 8), **kw)
+    assert update._cache_size() == compiled
+    assert np.isfinite(float(m8['train/loss'])) and float(m8['train/loss']) != float(m4['train/loss'])
 
 
 def test_ema_update_formula(setup):

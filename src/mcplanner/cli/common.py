@@ -58,16 +58,20 @@ def planning_from_args(args, run_config):
 
 
 def config_from_args(args, dataset=None):
-    """The named config --config with its presets for `dataset` and --set applied."""
-    return configs.load(args.config, configs.parse_overrides(args.overrides), dataset=dataset)
+    """The named config --config with its presets for `dataset`, --method's choices (where the command has it)
+    and --set applied."""
+    method = getattr(args, 'method', configs.Method.MCPLANNER)
+    return configs.load(args.config, configs.parse_overrides(args.overrides), dataset=dataset, method=method)
 
 
 def command_line():
     return 'mcplanner ' + ' '.join(shlex.quote(a) for a in sys.argv[1:])
 
 
-def default_workdir(dataset, config_name, seed):
-    return f'runs/{dataset}/{config_name}-seed{seed}'
+def default_workdir(dataset, config_name, seed, method=configs.Method.MCPLANNER):
+    """runs/DATASET/CONFIG-seedSEED, with a baseline's name in front (diffuser-cpu-seed0)."""
+    prefix = '' if method == configs.Method.MCPLANNER else f'{method}-'
+    return f'runs/{dataset}/{prefix}{config_name}-seed{seed}'
 
 
 def print_eval_summary(out, summary):

@@ -3,6 +3,7 @@
 import dataclasses
 import json
 
+from mcplanner import configs
 from mcplanner.cli.common import (
     add_config_args,
     add_device_args,
@@ -23,6 +24,13 @@ def add_parser(sub):
     )
     p.add_argument('dataset', help='dataset name, e.g. pointmaze-medium-navigate-v0')
     add_config_args(p)
+    p.add_argument(
+        '--method',
+        default='mcplanner',
+        choices=[m.value for m in configs.Method],
+        help="the trajectory model: MCPlanner's GCTM or a baseline on the same backbone, data and critic, with "
+        "the method's own defaults (configs.METHOD_DEFAULTS) under --set (default: mcplanner)",
+    )
     p.add_argument('--seed', type=int, default=None, help="training seed (default: the config's train.seed)")
     p.add_argument('--workdir', default=None, help='default: runs/DATASET/CONFIG-seedSEED')
     p.add_argument('--dataset-dir', default=None)
@@ -43,7 +51,7 @@ def run(args):
     config = config_from_args(args, args.dataset)
     if args.seed is not None:
         config = dataclasses.replace(config, train=dataclasses.replace(config.train, seed=args.seed))
-    workdir = args.workdir or default_workdir(args.dataset, config.name, config.train.seed)
+    workdir = args.workdir or default_workdir(args.dataset, config.name, config.train.seed, config.train.method)
     summary = train(
         config,
         args.dataset,

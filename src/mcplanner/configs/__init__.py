@@ -20,6 +20,14 @@ class ModelConfig:
     prior_sigma: float = 0.05  # N(0, 0.05^2 I) perturbation of x1 = the latent code (Table 4)
     position_freqs: int = 0  # > 0: Fourier features of x_t's xy as extra network inputs (mazes; not in the paper)
     strides: tuple = (1, 4, 16)  # temporal strides of the training windows: dense and coarse levels, one model
+    endpoint_input: bool = True  # start and goal enter the network and the prior's line (False: Diffuser's inpainting)
+
+
+class Method(enum.StrEnum):
+    """The trajectory model a run trains, on the shared data, backbone, critic and two-level decision."""
+
+    MCPLANNER = 'mcplanner'  # the GCTM (Alg. 1) planned by Alg. 2
+    DIFFUSER = 'diffuser'  # Diffuser: start and goal by inpainting, an iterative sampler (methods/diffuser.py)
 
 
 class ConsistencyTarget(enum.StrEnum):
@@ -29,6 +37,7 @@ class ConsistencyTarget(enum.StrEnum):
 
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
+    method: Method = Method.MCPLANNER  # set by `mcplanner train --method`, with METHOD_DEFAULTS
     steps: int = 1_000_000  # (Table 4)
     batch_size: int = 64  # (Table 4)
     lr_base: float = 0.0002  # lr = lr_base / (128 / batch_size) (Appendix B.1)
@@ -109,6 +118,7 @@ class PlannerConfig:
     warm_start: bool = True  # candidate 0 of each level reuses the previous decision's latent (not in the paper)
     replan_every: int = 8  # environment steps between decisions (a dense plan spans H - 1 = 31)
     action_gain: float = 1.0  # executed action = clip(gain * planned action) (planners/closed_loop.py says why)
+    sample_steps: int = 256  # denoising steps of an iterative baseline's sampler (Diffuser's maze setting)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,6 +155,19 @@ class Config:
     def to_dict(self):
         return dataclasses.asdict(self)
 
+
+# Each baseline's own choices, from its paper's maze settings, applied over the named config and its presets and
+# under --set; a named config's "methods" section then names what the CPU reduces.
+METHOD_DEFAULTS = {
+    Method.MCPLANNER: {},
+    Method.DIFFUSER: {
+        'model.endpoint_input': False,  # conditioned by inpainting alone
+        'model.prior_sigma': 1.0,  # a standard Gaussian prior, no line
+        'planner.num_candidates': 1,  # one sample, no value-based selection
+        'planner.refine_steps': 0,
+        'planner.sample_steps': 256,
+    },
+}
 
 NAMED = ('paper', 'cpu', 'tiny')
 PLANNING = ('planner', 'routing')  # the sections a trained run may override at eval and plan time
@@ -204,13 +227,21 @@ def _read(name):
     return json.loads(resources.files(__package__).joinpath(f'{name}.json').read_text())
 
 
-def load(name, overrides=None, dataset=None):
-    """A named config, with its presets for `dataset` (when given), then `overrides` ('section.field' -> value)."""
+def method_overrides(data, method):
+    """The overrides of `method` (a Method or its name): its METHOD_DEFAULTS, then the named config's reductions."""
+    method = _coerce(Method.MCPLANNER, method, 'train.method')
+    return {'train.method': method.value, **METHOD_DEFAULTS[method], **data.get('methods', {}).get(method.value, {})}
+
+
+def load(name, overrides=None, dataset=None, method=Method.MCPLANNER):
+    """A named config, with its presets for `dataset` (when given), then `method`'s overrides, then `overrides`
+    ('section.field' -> value)."""
     data = _read(name)
-    flat = {k: v for k, v in data.items() if not k.startswith('_') and k != 'presets'}
+    flat = {k: v for k, v in data.items() if not k.startswith('_') and k not in ('presets', 'methods')}
     config = apply_overrides(Config(name=name), flat)
     if dataset is not None:
         config = apply_overrides(config, _presets(data, dataset))
+    config = apply_overrides(config, method_overrides(data, method))
     return apply_overrides(config, overrides or {})
 
 
@@ -219,8 +250,8 @@ def planning_of(run_config, overrides=None, named=None):
     routing.* keys are accepted; training settings are fixed by the checkpoint. `named` (e.g. 'paper', the
     paper's Alg. 2 without routing) takes the planner and routing sections of that named config instead of the
     run's own, before the overrides."""
-    if named is not None:
-        base = load(named)
+    if named is not None:  # that config's planning, with the run's method's own planner choices
+        base = load(named, method=run_config.train.method)
         run_config = dataclasses.replace(run_config, planner=base.planner, routing=base.routing)
     fixed = sorted(k for k in overrides or {} if k.partition('.')[0] not in PLANNING)
     if fixed:

@@ -45,6 +45,7 @@ class GCTM:
     cov01: tuple
     prior_sigma: float  # std of the latent eps that perturbs x1
     position_freqs: int = 0  # > 0: x_t's xy enters the network also as Fourier features (position_features)
+    endpoint_input: bool = True  # False: the network never sees start and goal and the line is zero (Diffuser)
 
     def init(self, rng, horizon):
         """Network params for windows of `horizon` steps."""
@@ -62,7 +63,13 @@ class GCTM:
 
     def line(self, cond, horizon):
         od = self.obs_dim
+        if not self.endpoint_input:
+            return jnp.zeros((cond.shape[0], horizon, self.net.out_dim), cond.dtype)
         return linear_prior(cond[:, :od], cond[:, od : 2 * od], horizon, self.net.out_dim - od)
+
+    def _net_condition(self, cond):
+        """What the network is told of c: all of it, or (endpoint_input off) only the stride."""
+        return cond if self.endpoint_input else cond.at[:, :-1].set(0.0)
 
     def _stride_rows(self, cond):
         """Index of each sample's stride in `strides`, from the condition's log2(stride) / 5."""
@@ -75,7 +82,7 @@ class GCTM:
         pick = lambda table: jnp.asarray(table, jnp.float32)[rows][:, None, :]  # noqa: E731  [B, 1, D]
         c_in, c_skip, c_out = preconditioning(t[:, None, None], pick(self.var0), pick(self.var1), pick(self.cov01))
         r_t = x_t - line
-        f = self.net.apply(params, self._net_input(c_in * r_t, x_t), t, s, cond)
+        f = self.net.apply(params, self._net_input(c_in * r_t, x_t), t, s, self._net_condition(cond))
         return line + c_skip * r_t + c_out * f
 
     def G(self, params, x_t, t, s, cond):
@@ -118,4 +125,5 @@ def make_gctm(model_config, obs_dim, out_dim, stats):
         cov01=_table(stats, 'cov01', len(strides), out_dim),
         prior_sigma=float(model_config.prior_sigma),
         position_freqs=int(model_config.position_freqs),
+        endpoint_input=bool(model_config.endpoint_input),
     )

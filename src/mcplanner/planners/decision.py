@@ -16,8 +16,12 @@ import jax
 import jax.numpy as jnp
 
 from mcplanner.networks.critic import steps_to_goal
-from mcplanner.planners.mcplanner import Plan, plan
+from mcplanner.planners import mcplanner
+from mcplanner.planners.baselines import diffuser
+from mcplanner.planners.mcplanner import Plan
 from mcplanner.planners.routing import target as target_lib
+
+PLAN_VERBS = {'mcplanner': mcplanner.plan, 'diffuser': diffuser.plan}  # train.method -> its levels' plan
 
 
 class Decision(NamedTuple):
@@ -90,7 +94,7 @@ def coarse_plan(planner, obs, target, stride, rng, warm, needed):
         jnp.any(needed),
         # A decision reads only the chosen plan's states, so the hierarchy's intermediate queries (pictures of
         # one plan, mcplanner.synthesize) are not computed here.
-        lambda: plan(planner, obs, target, stride, rng, warm=warm, with_hierarchy=False),
+        lambda: PLAN_VERBS[planner.model.method](planner, obs, target, stride, rng, warm=warm, with_hierarchy=False),
         lambda: skipped_plan(planner, b, warm),
     )
 
@@ -116,7 +120,7 @@ def decide(planner, obs, goal, rng, *, to_goal=None, warm=None, force_stride=Non
     coarse = coarse_plan(planner, obs, target, stride, k_coarse, warm_coarse, ~near)
     subgoal = jnp.where(near[:, None], target, coarse.states[jnp.arange(obs.shape[0]), j])
     progress_at = min(pc.replan_every, pm.horizon - 1) if pc.dense_value == 'progress' else 0
-    dense = plan(
+    dense = PLAN_VERBS[pm.method](
         planner,
         obs,
         subgoal,

@@ -23,6 +23,7 @@ class PlannerModel:
     act_dim: int
     horizon: int
     discount: float
+    method: str = 'mcplanner'  # the run's train.method: which model's plan verb the decision calls
 
 
 @flax.struct.dataclass
@@ -46,6 +47,7 @@ def planner_model(trained):
         act_dim=trained.act_dim,
         horizon=trained.config.model.horizon,
         discount=trained.config.critic.discount,
+        method=str(trained.config.train.method),
     )
 
 

@@ -15,14 +15,15 @@ from mcplanner.training import checkpoint, critic_loop, critic_update
 from mcplanner.training.update import TrainState, make_optimizer
 
 
-def preconditioning_stats(sampler, prior_sigma, rng, windows_per_stride=2048):
+def preconditioning_stats(sampler, prior_sigma, rng, windows_per_stride=2048, endpoint_input=True):
     """Per stride and channel: Var(x0 - line), Var(x1 - line), Cov(x0 - line, x1 - line) over normalized
-    training windows, where line is the prior without its latent (see gctm/model.py)."""
+    training windows, where line is the prior without its latent (zero without endpoint_input; gctm/model.py)."""
     rows = {'var0': [], 'var1': [], 'cov01': []}
     for k in sampler.strides:
         wb = sampler.sample_at_stride(rng, k, windows_per_stride)
         x0 = np.concatenate([wb.states, wb.actions], -1)
         line = np.asarray(linear_prior(jnp.asarray(wb.start), jnp.asarray(wb.goal), x0.shape[1], wb.actions.shape[-1]))
+        line = line if endpoint_input else np.zeros_like(line)
         r0 = (x0 - line).reshape(-1, x0.shape[-1])
         r1 = prior_sigma * rng.standard_normal(r0.shape)
         rows['var0'].append(r0.var(0).tolist())

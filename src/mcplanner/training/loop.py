@@ -20,7 +20,7 @@ from mcplanner.training import checkpoint
 from mcplanner.training.components import critic_alongside, init_state, preconditioning_stats
 from mcplanner.training.critic_loop import train_critic
 from mcplanner.training.logger import process_logger
-from mcplanner.training.update import update, validation_losses
+from mcplanner.training.update import step_grid, update, validation_losses
 
 
 class NonFiniteLoss(UserError):
@@ -85,7 +85,10 @@ def _start(config, dataset, workdir, data, mngr, resume):
     if mngr.latest_step() is not None:
         raise UserError(f'{workdir} already has checkpoints; pass --resume to continue or choose another --workdir')
     rng = np.random.default_rng([config.train.seed, 12345])
-    return preconditioning_stats(data.windows, config.model.prior_sigma, rng), False
+    stats = preconditioning_stats(
+        data.windows, config.model.prior_sigma, rng, endpoint_input=config.model.endpoint_input
+    )
+    return stats, False
 
 
 def _record(config, dataset, dataset_dir, data, stats):
@@ -198,7 +201,8 @@ class _Loop:
         for step in range(start_step, end):
             n = num_steps(step, tc.n0, tc.double_every, tc.n_max)
             wb, gb = self._batches(step)
-            state, metrics = update(state, wb, gb, tx=self.tx, critic_config=self.config.critic, n=n, **self.static)
+            grid = step_grid(tc, n)
+            state, metrics = update(state, wb, gb, grid, tx=self.tx, critic_config=self.config.critic, **self.static)
             window['steps'] += 1
             for k, v in metrics.items():
                 window['sums'][k] = window['sums'].get(k, 0.0) + v
@@ -243,7 +247,7 @@ class _Loop:
         if self.data.val_windows is not None and (done % tc.val_every == 0 or done == end):
             vb = self.data.val_windows.sample(np.random.default_rng([tc.seed, 999]), tc.batch_size)
             vb = sharding.split(_as_jax(vb), self.mesh)
-            val = validation_losses(state, vb, jax.random.PRNGKey(999), n=n, **self.static)
+            val = validation_losses(state, vb, jax.random.PRNGKey(999), step_grid(tc, n), **self.static)
             host.update({k: float(v) for k, v in val.items()})
         logger.log(done, host)
         bar.set_postfix(loss=f'{host["train/loss"]:.4f}', sps=f'{host["time/steps_per_s"]:.1f}')

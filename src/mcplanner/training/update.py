@@ -1,4 +1,5 @@
-"""One jitted update holding the four loss terms of Eq. 15, the EMA update and (optionally) the critic's update."""
+"""One jitted update: the run's method's loss (for MCPlanner the four terms of Eq. 15), the EMA update and
+(optionally) the critic's update."""
 
 import functools
 
@@ -7,13 +8,14 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from mcplanner.configs import ConsistencyTarget
+from mcplanner.configs import ConsistencyTarget, Method
 from mcplanner.gctm.coupling import pair_latents
 from mcplanner.gctm.losses import control_orthogonality, pseudo_huber, squared_error
 from mcplanner.gctm.model import condition
 from mcplanner.gctm.ode import heun_solve
 from mcplanner.gctm.prior import interpolate, linear_prior
-from mcplanner.gctm.time_grid import fm_time_grid
+from mcplanner.gctm.time_grid import fm_time_grid, train_grid
+from mcplanner.methods import diffuser
 from mcplanner.training import critic_update
 
 
@@ -33,6 +35,13 @@ def make_optimizer(train_config):
     call in the same process reuses the compiled update instead of compiling it again."""
     lr = train_config.lr_base / (128.0 / train_config.batch_size)
     return optax.chain(optax.clip_by_global_norm(train_config.grad_clip), optax.adam(lr))
+
+
+@functools.cache
+def step_grid(train_config, n):
+    """The grid the update takes at grid size N: padded to N_max + 1, so every N shares one compiled update."""
+    tc = train_config
+    return train_grid(n, tc.n_max + 1, tc.sigma_min, tc.sigma_max, tc.rho)
 
 
 def multi_scale_loss(gctm, params, x1, cond, coarse, subbatch, rng):
@@ -61,8 +70,9 @@ def ode_endpoint_loss(gctm, tc, params, ema_params, x1, cond):
     return pseudo_huber(gctm.G(params, xs, jnp.ones((m,)), jnp.zeros((m,)), cs), solution).mean()
 
 
-def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
-    """Per-term losses (means over the batch or sub-batch) and diagnostics; `n` is the grid size N (static)."""
+def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, grid):
+    """Per-term losses (means over the batch or sub-batch) and diagnostics; `grid` is the step's TrainGrid
+    (`step_grid`), traced: N's doubling changes its values, not the compiled function."""
     tc = train_config
     x0 = jnp.concatenate([batch['states'], batch['actions']], axis=-1)
     b, horizon, _ = x0.shape
@@ -73,7 +83,7 @@ def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
         eps, _ = pair_latents(x0, base, eps, k_ot, tc.ot_epsilon, tc.ot_iterations)
     x1 = base + eps
     cond = condition(batch['start'], batch['goal'], batch['stride'])
-    grid = fm_time_grid(n, tc.sigma_min, tc.sigma_max, tc.rho)
+    times, n = grid
 
     # L_FM (Eq. 12): the denoiser anchored to the data, t-hat ~ Beta(3, 1).
     t_hat = jax.random.beta(k_fm, 3.0, 1.0, (b,))
@@ -83,9 +93,9 @@ def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
     i_t = jax.random.randint(k_t, (b,), 1, n + 1)
     i_u = jnp.maximum(i_t - jax.random.randint(k_k, (b,), 1, tc.teacher_steps + 1), 0)
     i_s = jnp.floor(jax.random.uniform(k_s, (b,)) * (i_u + 1)).astype(jnp.int32)
-    t, u, s = grid[i_t], grid[i_u], grid[i_s]
+    t, u, s = times[i_t], times[i_u], times[i_s]
     x_t = interpolate(x0, x1, t)
-    schedule = jnp.stack([grid[jnp.maximum(i_t - j, i_u)] for j in range(tc.teacher_steps + 1)])
+    schedule = jnp.stack([times[jnp.maximum(i_t - j, i_u)] for j in range(tc.teacher_steps + 1)])
     x_u = jax.lax.stop_gradient(heun_solve(gctm.denoiser(ema_params, cond), x_t, schedule))
     target_params = ema_params if tc.target == ConsistencyTarget.EMA else params
     target = jax.lax.stop_gradient(gctm.G(target_params, x_u, u, s, cond))
@@ -112,12 +122,19 @@ def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, n):
     return total, terms
 
 
-@functools.partial(jax.jit, static_argnames=('gctm', 'tx', 'train_config', 'critic_config', 'act_dim', 'n'))
-def update(state, batch, goal_batch, *, gctm, tx, train_config, critic_config, act_dim, n):
-    """One training step: (state, batches) -> (state, metrics). `n` (grid size) only changes on the schedule."""
+def method_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, grid):
+    """(total, terms) of the run's train.method: the GCTM's four terms, or a baseline's own loss."""
+    if train_config.method == Method.DIFFUSER:
+        return diffuser.loss(gctm, params, batch, rng)
+    return gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, grid)
+
+
+@functools.partial(jax.jit, static_argnames=('gctm', 'tx', 'train_config', 'critic_config', 'act_dim'))
+def update(state, batch, goal_batch, grid, *, gctm, tx, train_config, critic_config, act_dim):
+    """One training step: (state, batches, the step's `step_grid`) -> (state, metrics)."""
     rng, loss_rng, _ = jax.random.split(state.rng, 3)
-    loss_fn = functools.partial(gctm_losses, gctm, train_config, act_dim)
-    grads, terms = jax.grad(lambda p: loss_fn(p, state.ema_params, batch, loss_rng, n), has_aux=True)(state.params)
+    loss_fn = functools.partial(method_losses, gctm, train_config, act_dim)
+    grads, terms = jax.grad(lambda p: loss_fn(p, state.ema_params, batch, loss_rng, grid), has_aux=True)(state.params)
     updates, opt_state = tx.update(grads, state.opt_state, state.params)
     params = optax.apply_updates(state.params, updates)
     ema_params = optax.incremental_update(params, state.ema_params, step_size=1.0 - train_config.ema)
@@ -131,7 +148,7 @@ def update(state, batch, goal_batch, *, gctm, tx, train_config, critic_config, a
     return new_state, metrics
 
 
-@functools.partial(jax.jit, static_argnames=('gctm', 'train_config', 'act_dim', 'n'))
-def validation_losses(state, batch, rng, *, gctm, train_config, act_dim, n):
-    _, terms = gctm_losses(gctm, train_config, act_dim, state.params, state.ema_params, batch, rng, n)
+@functools.partial(jax.jit, static_argnames=('gctm', 'train_config', 'act_dim'))
+def validation_losses(state, batch, rng, grid, *, gctm, train_config, act_dim):
+    _, terms = method_losses(gctm, train_config, act_dim, state.params, state.ema_params, batch, rng, grid)
     return {f'val/{k}': v for k, v in terms.items()}
