@@ -132,3 +132,4 @@ def test_diffuser_trains_plans_and_evaluates_through_the_cli(tmp_path, data_dir,
     assert main([*evaluate, '--no-progress']) == 0
     results = json.load(open(os.path.join(workdir, 'eval', 'results.json')))
     assert results['episodes_per_task'] == 1 and 'task1' in results['per_task_success']
+    assert results['method'] == 'diffuser' and results['planner']['method'] == 'diffuser'

@@ -165,6 +165,7 @@ METHOD_DEFAULTS = {
         'model.prior_sigma': 1.0,  # a standard Gaussian prior, no line
         'planner.num_candidates': 1,  # one sample, no value-based selection
         'planner.refine_steps': 0,
+        'planner.warm_start': False,  # fresh noise at every plan (with one sample, a warm start would fix it)
         'planner.sample_steps': 256,
     },
 }

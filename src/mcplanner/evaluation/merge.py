@@ -49,6 +49,9 @@ def merge_results(paths, out_dir, command):
     if len(paths) < 2:
         raise UserError('--merge needs at least two results.json files')
     results = [load_result(p) for p in paths]
+    for r in results:  # evaluations written before baselines existed are MCPlanner's
+        if isinstance(r.get('planner'), dict):
+            r['planner'] = {'method': 'mcplanner', **r['planner']}
     for key in SAME:
         values = [json.dumps(r.get(key), sort_keys=True) for r in results]
         odd = next((i for i, v in enumerate(values) if v != values[0]), None)
@@ -77,5 +80,6 @@ def merge_results(paths, out_dir, command):
     hardware = list(dict.fromkeys(r['hardware'] for r in results if r.get('hardware')))  # in the files' order
     summary['hardware'] = ' / '.join(hardware) or summary['hardware']  # where the evaluations ran, not here
     summary['merged_from'] = list(paths)
+    summary['method'] = (first.get('planner') or {}).get('method', 'mcplanner')
     write_summary(out_dir, summary)
     return summary

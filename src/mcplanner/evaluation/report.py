@@ -52,11 +52,15 @@ def evaluate_runs(
     for w_idx, workdir in enumerate(workdirs):
         trained = load_trained(workdir)
         config = configs.planning_of(trained.config, overrides, planning)
-        this = {**dataclasses.asdict(config.planner), 'routing': dataclasses.asdict(config.routing)}
+        this = {
+            'method': str(trained.config.train.method),
+            **dataclasses.asdict(config.planner),
+            'routing': dataclasses.asdict(config.routing),
+        }
         if settings is not None and this != settings:
             raise UserError(
-                f'{workdir} plans with other planner or routing settings than {workdirs[0]}; evaluate them '
-                'separately, or make them equal with --set'
+                f'{workdir} plans with another method, planner or routing settings than {workdirs[0]}; evaluate '
+                'them separately, or make the settings equal with --set'
             )
         settings = this
         result, log, task_of = evaluate(
@@ -78,6 +82,7 @@ def evaluate_runs(
         if w_idx == 0 and get_spec(trained.dataset).family in MAZE_FAMILIES:
             plots_made += maze_plots(out_dir, trained.dataset, tasks, log, task_of)
     summary = summarize(runs, trained.dataset, trained.config.name, settings, eval_seed, episodes_per_task, command)
+    summary['method'] = settings['method']
     write_summary(out_dir, summary)
     for path in progress_files:  # the results hold every episode now
         os.remove(path)

@@ -1,4 +1,5 @@
-"""The two levels of the hierarchy in environment time, from one model.
+"""The two levels of the hierarchy in environment time, from one model (each level planned by the run's method's
+plan verb: Alg. 2 for MCPlanner, a baseline's own sampler for a baseline; PLAN_VERBS).
 
 The critic's value V(s, g) gives an estimate d of the steps to the goal. The coarse level plans to the goal at the
 smallest trained stride k whose window spans d ((H - 1) k >= d), so the plan's duration matches the distance;
