@@ -133,3 +133,33 @@ def test_diffuser_trains_plans_and_evaluates_through_the_cli(tmp_path, data_dir,
     results = json.load(open(os.path.join(workdir, 'eval', 'results.json')))
     assert results['episodes_per_task'] == 1 and 'task1' in results['per_task_success']
     assert results['method'] == 'diffuser' and results['planner']['method'] == 'diffuser'
+
+
+def _result(dataset, mean, method=None):
+    r = {
+        'dataset': dataset,
+        'overall_success_mean': mean,
+        'overall_success_std': 1.0,
+        'per_task_success': {'task1': mean},
+        'seeds': [0, 1],
+        'episodes_per_task': 50,
+    }
+    return r if method is None else {**r, 'method': method}
+
+
+def test_report_keeps_one_row_per_dataset_and_method(tmp_path, capsys):
+    runs = tmp_path / 'runs'
+    for name, result in {
+        'mc': _result('pointmaze-medium-navigate-v0', 90.0),  # written before results named their method
+        'diff': _result('pointmaze-medium-navigate-v0', 40.0, 'diffuser'),
+    }.items():
+        os.makedirs(runs / name)
+        (runs / name / 'results.json').write_text(json.dumps(result))
+    out = tmp_path / 'results'
+    assert main(['report', '--runs', str(runs), '--results-dir', str(out)]) == 0
+    table = capsys.readouterr().out
+    assert '| Dataset | mcplanner | diffuser |' in table
+    assert '| pointmaze-medium-navigate-v0 | 90 ±1 | 40 ±1 |' in table
+    assert json.loads((out / 'eval_pointmaze-medium-navigate-v0.json').read_text())['overall_success_mean'] == 90
+    diff = json.loads((out / 'eval_pointmaze-medium-navigate-v0_diffuser.json').read_text())
+    assert diff['overall_success_mean'] == 40 and diff['method'] == 'diffuser'

@@ -4,7 +4,7 @@ import glob
 import os
 
 from mcplanner.errors import UserError
-from mcplanner.evaluation.tables import results_table
+from mcplanner.evaluation.tables import methods_table, results_table
 from mcplanner.storage import read_json, write_json, write_text
 
 KEYS = (
@@ -24,6 +24,7 @@ KEYS = (
     'best_published',
     'hardware',
     'eval_seed',
+    'method',
 )
 
 
@@ -53,10 +54,17 @@ def collect(runs_dir):
         r = read_json(path)  # a corrupt file is a UserError naming it; None if it went since
         if not isinstance(r, dict) or 'overall_success_mean' not in r:
             continue
-        r['_mtime'] = mtime
-        if r['dataset'] not in latest or r['_mtime'] > latest[r['dataset']]['_mtime']:
-            latest[r['dataset']] = r
+        r['_mtime'], r['method'] = mtime, r.get('method', 'mcplanner')  # older results are MCPlanner's
+        key = (r['dataset'], r['method'])
+        if key not in latest or r['_mtime'] > latest[key]['_mtime']:
+            latest[key] = r
     return [latest[k] for k in sorted(latest)]
+
+
+def result_file(row):
+    """eval_<dataset>.json for MCPlanner, eval_<dataset>_<method>.json for a baseline."""
+    method = '' if row['method'] == 'mcplanner' else f'_{row["method"]}'
+    return f'eval_{row["dataset"]}{method}.json'
 
 
 def run(args):
@@ -66,14 +74,17 @@ def run(args):
     if not rows:
         print(f'no results.json under {args.runs}; run `mcplanner eval` first')
         return 1
-    table = results_table(rows)
+    ours = [r for r in rows if r['method'] == 'mcplanner']
+    table = results_table(ours) if ours else ''
+    if len({r['method'] for r in rows}) > 1:
+        table += '\n' + methods_table(rows)
     print(table)
     if args.results_dir:
         for r in rows:
             kept = {k: r.get(k) for k in KEYS} | ({'merged_from': r['merged_from']} if 'merged_from' in r else {})
-            write_json(os.path.join(args.results_dir, f'eval_{r["dataset"]}.json'), kept)
+            write_json(os.path.join(args.results_dir, result_file(r)), kept)
         write_text(os.path.join(args.results_dir, 'table.md'), table)
-        print(f'wrote {len(rows)} eval_<dataset>.json and table.md to {args.results_dir}')
+        print(f'wrote {len(rows)} eval_<dataset>[_<method>].json and table.md to {args.results_dir}')
     return 0
 
 

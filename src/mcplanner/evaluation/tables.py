@@ -18,3 +18,18 @@ def results_table(rows):
             f'| {paper if paper is not None else "-"} | {best if best is not None else "-"} ({who}) |'
         )
     return '\n'.join(lines) + '\n'
+
+
+def methods_table(rows):
+    """One row per dataset, one column per method (rows: results with a `method`), each cell mean ±std over
+    training seeds, with the routing layer as the run planned (the results' `planner.routing`)."""
+    methods = sorted({r['method'] for r in rows}, key=lambda m: (m != 'mcplanner', m))
+    cells = {(r['dataset'], r['method']): r for r in rows}
+    lines = ['| Dataset | ' + ' | '.join(methods) + ' |', '|---|' + '---|' * len(methods)]
+    for dataset in sorted({r['dataset'] for r in rows}):
+        row = []
+        for m in methods:
+            r = cells.get((dataset, m))
+            row.append('-' if r is None else f'{r["overall_success_mean"]:.0f} ±{r["overall_success_std"]:.0f}')
+        lines.append(f'| {dataset} | ' + ' | '.join(row) + ' |')
+    return '\n'.join(lines) + '\n'
