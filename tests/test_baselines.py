@@ -60,6 +60,7 @@ def test_method_defaults_then_presets_and_set_override_them():
     assert cfg.planner.sample_steps == 256 and cfg.model.width == 32  # the paper's steps, the cpu network
     assert configs.load('tiny', method='diffuser').planner.sample_steps == 4  # tiny.json's "methods" section
     assert configs.load('cpu', {'planner.num_candidates': '8'}, method='diffuser').planner.num_candidates == 8
+    assert not configs.load('cpu', {'train.method': 'diffuser'}).model.endpoint_input  # --set chooses it too
     plain = configs.load('cpu')
     assert plain.train.method == configs.Method.MCPLANNER and plain.model.endpoint_input
     with pytest.raises(UserError, match='train.method is one of mcplanner, diffuser'):

@@ -32,7 +32,9 @@ def add_parser(sub):
         "the method's own defaults (configs.METHOD_DEFAULTS) under --set (default: mcplanner)",
     )
     p.add_argument('--seed', type=int, default=None, help="training seed (default: the config's train.seed)")
-    p.add_argument('--workdir', default=None, help='default: runs/DATASET/CONFIG-seedSEED')
+    p.add_argument(
+        '--workdir', default=None, help="default: runs/DATASET/CONFIG-seedSEED (a baseline's: METHOD-CONFIG-seedSEED)"
+    )
     p.add_argument('--dataset-dir', default=None)
     p.add_argument('--resume', action='store_true', help='continue from the last checkpoint in --workdir')
     p.add_argument('--tensorboard', action='store_true', help='also write TensorBoard logs (needs tensorboardX)')

@@ -236,7 +236,8 @@ def method_overrides(data, method):
 
 def load(name, overrides=None, dataset=None, method=Method.MCPLANNER):
     """A named config, with its presets for `dataset` (when given), then `method`'s overrides, then `overrides`
-    ('section.field' -> value)."""
+    ('section.field' -> value; a `train.method` there chooses the method, with its defaults)."""
+    method = (overrides or {}).get('train.method', method)
     data = _read(name)
     flat = {k: v for k, v in data.items() if not k.startswith('_') and k not in ('presets', 'methods')}
     config = apply_overrides(Config(name=name), flat)
