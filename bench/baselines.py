@@ -14,15 +14,17 @@ existing --out keeps the methods and routings this call does not evaluate.
 
 import argparse
 import os
+import sys
 import time
 
-import numpy as np
-
 from mcplanner import configs, hardware
-from mcplanner.evaluation.protocol import evaluate, percent
+from mcplanner.evaluation.protocol import evaluate
 from mcplanner.evaluation.report import train_minutes
 from mcplanner.storage import read_json, write_json
 from mcplanner.training.components import load_trained
+
+sys.path.insert(0, __file__.rsplit('/', 1)[0])
+from common import seed_summary  # noqa: E402
 
 TASKS = (1, 2, 3, 4, 5)
 ROUTING = {'on': None, 'off': 'paper'}  # -> the named config whose planning the evaluation takes (None: the run's)
@@ -45,18 +47,11 @@ def one_run(workdir, routing, episodes, seed, work):
 
 
 def cell(results):
-    overall = [r['overall_success'] for r in results]
-    tasks = results[0]['per_task_success']
     return {
-        'overall_success_mean': percent(np.mean(overall)),
-        'overall_success_std': percent(np.std(overall)),
-        'per_task_success': {k: percent(np.mean([r['per_task_success'][k] for r in results])) for k in tasks},
-        'per_seed': overall,
+        **seed_summary(results),
         'seeds': [r['train_seed'] for r in results],
         'train_steps': [r['train_steps'] for r in results],
         'train_minutes': [r['train_minutes'] for r in results],
-        'mean_length': float(np.mean([r['mean_length'] for r in results])),
-        'eval_minutes': [round(r['eval_minutes'], 2) for r in results],
     }
 
 

@@ -66,6 +66,23 @@ def matmul_peak_flops(n=1024, repeats=20):
     return best
 
 
+def seed_summary(results):
+    """Per-task and overall success (mean +- std over the training seeds' evaluations, `protocol.evaluate`
+    results), the per-seed overall, the mean episode length and each evaluation's minutes."""
+    from mcplanner.evaluation.protocol import percent
+
+    overall = [r['overall_success'] for r in results]
+    tasks = results[0]['per_task_success']
+    return {
+        'per_task_success': {k: percent(np.mean([r['per_task_success'][k] for r in results])) for k in tasks},
+        'overall_success_mean': percent(np.mean(overall)),
+        'overall_success_std': percent(np.std(overall)),
+        'per_seed': overall,
+        'mean_length': float(np.mean([r['mean_length'] for r in results])),
+        'eval_minutes': [round(r['eval_minutes'], 2) for r in results],
+    }
+
+
 def planned_episodes(trained, overrides, envs, resets, seed, max_steps):
     """A trained run's own planner and routing, with --set overrides ['planner.KEY=V', 'routing.KEY=V', ...], in
     closed loop on `envs` -> EpisodeLog."""

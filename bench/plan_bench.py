@@ -23,7 +23,7 @@ import numpy as np
 from mcplanner import configs, hardware
 from mcplanner.gctm.model import condition, make_gctm, uniform_stats
 from mcplanner.gctm.prior import linear_prior
-from mcplanner.planners.baselines.flow_matching import euler_sample
+from mcplanner.methods.flow_matching import euler_sample
 from mcplanner.planners.decision import decide
 from mcplanner.planners.mcplanner import plan
 from mcplanner.planners.planner import Planner, PlannerModel

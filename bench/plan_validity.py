@@ -17,7 +17,7 @@ import numpy as np
 from mcplanner import hardware
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.evaluation.protocol import make_eval_env
-from mcplanner.planners.baselines.flow_matching import euler_sample
+from mcplanner.methods.flow_matching import euler_sample
 from mcplanner.storage import write_json
 from mcplanner.training.components import load_trained
 

@@ -18,12 +18,12 @@ import time
 import numpy as np
 
 from mcplanner import configs, hardware
-from mcplanner.evaluation.protocol import evaluate, percent
+from mcplanner.evaluation.protocol import evaluate
 from mcplanner.storage import write_json
 from mcplanner.training.components import load_trained
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
-from common import run_parser  # noqa: E402
+from common import run_parser, seed_summary  # noqa: E402
 
 TASKS = (1, 2, 3, 4, 5)
 PLANNERS = {  # name -> (named config whose planner and routing it uses, or None for the run's own; controller)
@@ -40,16 +40,9 @@ def one_planner(runs, named, controller, episodes, seed):
         result, _, _ = evaluate(trained, TASKS, episodes, seed, config, False, controller)
         per_run.append(result)
         print(f'  seed {trained.config.train.seed}: {result["overall_success"]:.1f}%', flush=True)
-    overall = [r['overall_success'] for r in per_run]
-    tasks = per_run[0]['per_task_success']
     return {
-        'per_task_success': {k: percent(np.mean([r['per_task_success'][k] for r in per_run])) for k in tasks},
-        'overall_success_mean': percent(np.mean(overall)),
-        'overall_success_std': percent(np.std(overall)),
-        'per_seed': overall,
-        'mean_length': float(np.mean([r['mean_length'] for r in per_run])),
+        **seed_summary(per_run),
         'coarse_used_fraction': float(np.mean([r['coarse_used_fraction'] for r in per_run])),
-        'eval_minutes': [round(r['eval_minutes'], 2) for r in per_run],
         'named_config': named,
         'controller': controller,
     }

@@ -18,7 +18,7 @@ import numpy as np
 
 from mcplanner import configs, hardware
 from mcplanner.gctm.model import make_gctm, uniform_stats
-from mcplanner.planners.baselines.flow_matching import fm_update
+from mcplanner.methods.flow_matching import fm_update
 from mcplanner.storage import write_json
 from mcplanner.training.components import init_state
 from mcplanner.training.update import step_grid, update

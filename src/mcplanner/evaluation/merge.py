@@ -80,6 +80,5 @@ def merge_results(paths, out_dir, command):
     hardware = list(dict.fromkeys(r['hardware'] for r in results if r.get('hardware')))  # in the files' order
     summary['hardware'] = ' / '.join(hardware) or summary['hardware']  # where the evaluations ran, not here
     summary['merged_from'] = list(paths)
-    summary['method'] = (first.get('planner') or {}).get('method', 'mcplanner')
     write_summary(out_dir, summary)
     return summary

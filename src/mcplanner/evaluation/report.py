@@ -82,7 +82,6 @@ def evaluate_runs(
         if w_idx == 0 and get_spec(trained.dataset).family in MAZE_FAMILIES:
             plots_made += maze_plots(out_dir, trained.dataset, tasks, log, task_of)
     summary = summarize(runs, trained.dataset, trained.config.name, settings, eval_seed, episodes_per_task, command)
-    summary['method'] = settings['method']
     write_summary(out_dir, summary)
     for path in progress_files:  # the results hold every episode now
         os.remove(path)
@@ -133,6 +132,7 @@ def summarize(runs, dataset, config_name, planner, eval_seed, episodes_per_task,
         'episodes_per_task': episodes_per_task,
         'config': config_name,
         'planner': planner,
+        'method': (planner or {}).get('method', 'mcplanner'),  # evaluations from before baselines: MCPlanner's
         'command': command,
         'train_minutes': [r['train_minutes'] for r in runs],
         'eval_minutes': [round(r['eval_minutes'], 2) for r in runs],

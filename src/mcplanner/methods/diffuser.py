@@ -14,6 +14,7 @@ import jax.numpy as jnp
 from mcplanner.gctm.losses import squared_error
 from mcplanner.gctm.model import condition
 from mcplanner.gctm.prior import interpolate
+from mcplanner.methods.flow_matching import euler_sample
 
 
 def inpaint(x, start, goal):
@@ -37,14 +38,4 @@ def loss(gctm, params, batch, rng):
 def sample(gctm, params, x1, cond, start, goal, steps):
     """x1 [B, H, D] (prior noise) -> x0 [B, H, D] in `steps` Euler steps (`steps` network calls) from t = 1 to 0,
     inpainting start and goal [B, obs] before each call and once more at the end."""
-    times = jnp.linspace(1.0, 0.0, steps + 1)
-
-    def body(x, k):
-        x = inpaint(x, start, goal)
-        t = jnp.full((x.shape[0],), times[k])
-        x0_hat = gctm.g(params, x, t, t, cond)
-        # x_t = (1 - t) x0 + t x1: a step to u keeps the x0 estimate, x_u = x0_hat + (u / t)(x_t - x0_hat).
-        return x0_hat + (times[k + 1] / times[k]) * (x - x0_hat), None
-
-    x, _ = jax.lax.scan(body, x1, jnp.arange(steps))
-    return inpaint(x, start, goal)
+    return euler_sample(gctm, params, x1, cond, steps, known=lambda x: inpaint(x, start, goal))
