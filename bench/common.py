@@ -133,3 +133,45 @@ def run_parser(doc, overrides=False, many=False):
     if overrides:
         p.add_argument('--set', action='append', default=[], metavar='SECTION.KEY=VALUE', help='planner.*, routing.*')
     return p
+
+
+def fresh_planner(name, method='mcplanner', obs_dim=2, act_dim=2):
+    """A Planner of freshly initialized networks for `method` under the named config, with that method's planner
+    choices and no routing: latency is shape-bound, so no checkpoint is needed."""
+    from mcplanner import configs
+    from mcplanner.gctm.model import make_gctm, uniform_stats
+    from mcplanner.methods import inverse_dynamics
+    from mcplanner.planners.planner import Planner, PlannerModel
+    from mcplanner.planners.routing import Routing
+    from mcplanner.training import critic_update
+    from mcplanner.training.components import init_state
+
+    config = configs.load(name, method=method)
+    d = obs_dim + act_dim
+    gctm = make_gctm(config.model, obs_dim, d, uniform_stats(config.model.strides, d))
+    state, _ = init_state(config, gctm, obs_dim, act_dim)
+    critic = critic_update.create(jax.random.PRNGKey(1), obs_dim, config.critic)
+    inverse = None
+    if config.model.state_only:
+        inverse = inverse_dynamics.create(jax.random.PRNGKey(2), obs_dim, act_dim, config.inverse)
+    pm = PlannerModel(
+        gctm,
+        critic.net,
+        obs_dim,
+        act_dim,
+        config.model.horizon,
+        config.critic.discount,
+        method=str(config.train.method),
+        inverse_net=None if inverse is None else inverse.net,
+    )
+    return Planner(
+        params=state.ema_params,
+        critic_params=critic.params,
+        routing=Routing(),
+        model=pm,
+        config=config.planner,
+        routing_config=configs.RoutingConfig(),
+        strides=tuple(config.model.strides),
+        sigma=float(config.model.prior_sigma),
+        inverse_params=None if inverse is None else inverse.params,
+    )

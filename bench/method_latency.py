@@ -1,6 +1,8 @@
 """One two-level decision per method, side by side in one run: each method with its own planner choices in the
-`cpu` config (configs.METHOD_DEFAULTS: MCPlanner N 16, K 5, r 2; Diffuser one sample of planner.sample_steps Euler
-steps), for one query and for a batch of 16, no routing.
+`cpu` config (configs.METHOD_DEFAULTS and cpu.json's "methods": MCPlanner N 16, K 5, r 2; Diffuser and DD one
+sample of planner.sample_steps Euler steps, DD's guided; DiffuserLite 64 candidates of 3 steps; DV one jumpy level
+of 50 candidates), for one query and for a batch of 16, no routing. A state-only method's inverse-dynamics actions
+are part of its decision.
 
     python bench/method_latency.py [--config cpu] [--out docs/results/latency_methods.json]
 
@@ -16,32 +18,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from mcplanner import configs, hardware
-from mcplanner.gctm.model import make_gctm, uniform_stats
 from mcplanner.planners.decision import decide
-from mcplanner.planners.planner import Planner, PlannerModel
-from mcplanner.planners.routing import Routing
 from mcplanner.storage import write_json
-from mcplanner.training import critic_update
-from mcplanner.training.components import init_state
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
-from common import time_calls  # noqa: E402
+from common import fresh_planner, time_calls  # noqa: E402
 
 OBS, ACT = 2, 2
 BATCHES = (1, 16)
-
-
-def method_planner(name, method):
-    """A Planner of fresh networks for `method` under the named config, with that method's planner choices."""
-    config = configs.load(name, method=method)
-    gctm = make_gctm(config.model, OBS, OBS + ACT, uniform_stats(config.model.strides, OBS + ACT))
-    state, _ = init_state(config, gctm, OBS, ACT)
-    critic = critic_update.create(jax.random.PRNGKey(1), OBS, config.critic)
-    pm = PlannerModel(gctm, critic.net, OBS, ACT, config.model.horizon, config.critic.discount, method=str(method))
-    strides = tuple(config.model.strides)
-    routing = configs.RoutingConfig()
-    sigma = float(config.model.prior_sigma)
-    return Planner(state.ema_params, critic.params, Routing(), pm, config.planner, routing, strides, sigma)
 
 
 def main():
@@ -53,12 +37,13 @@ def main():
     key = jax.random.PRNGKey(0)
     fns, settings = {}, {}
     for method in configs.Method:
-        planner = method_planner(args.config, method)
+        planner = fresh_planner(args.config, method, OBS, ACT)
         pc, coarsest = planner.config, max(planner.strides)
         settings[method.value] = {
             'num_candidates': pc.num_candidates,
             'refine_steps': pc.refine_steps,
             'sample_steps': pc.sample_steps if method != configs.Method.MCPLANNER else None,
+            'dense_stride': pc.dense_stride,
         }
         for b in BATCHES:
             r = np.random.default_rng(b)

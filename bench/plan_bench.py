@@ -21,20 +21,17 @@ import jax.numpy as jnp
 import numpy as np
 
 from mcplanner import configs, hardware
-from mcplanner.gctm.model import condition, make_gctm, uniform_stats
+from mcplanner.gctm.model import condition
 from mcplanner.gctm.prior import linear_prior
 from mcplanner.methods.flow_matching import euler_sample
 from mcplanner.planners.decision import decide
 from mcplanner.planners.mcplanner import plan
-from mcplanner.planners.planner import Planner, PlannerModel
 from mcplanner.planners.routing import Routing
 from mcplanner.planners.routing import sight as sight_lib
 from mcplanner.storage import write_json
-from mcplanner.training import critic_update
-from mcplanner.training.components import init_state
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
-from common import time_calls  # noqa: E402
+from common import fresh_planner, time_calls  # noqa: E402
 
 OBS, ACT = 2, 2
 WAYPOINTS = 1024
@@ -42,16 +39,8 @@ WAYPOINTS = 1024
 
 def bench(name, batch, sampler_steps):
     config = configs.load(name)
-    pc = config.planner
-    gctm = make_gctm(config.model, OBS, OBS + ACT, uniform_stats(config.model.strides, OBS + ACT))
-    state, _ = init_state(config, gctm, OBS, ACT)
-    # The critic trains in its own phase with critic.steps > 0; same network either way.
-    critic = state.critic or critic_update.create(jax.random.PRNGKey(1), OBS, config.critic)
-    pm = PlannerModel(gctm, critic.net, OBS, ACT, config.model.horizon, config.critic.discount)
-    sigma = config.model.prior_sigma
-    base = Planner(
-        state.ema_params, critic.params, Routing(), pm, pc, configs.RoutingConfig(), tuple(config.model.strides), sigma
-    )
+    base = fresh_planner(name, obs_dim=OBS, act_dim=ACT)
+    pc, gctm, sigma = base.config, base.model.gctm, base.sigma
     key = jax.random.PRNGKey(0)
     h, n = config.model.horizon, pc.num_candidates
 
@@ -96,7 +85,7 @@ def bench(name, batch, sampler_steps):
             )
         x1 = jnp.repeat(linear_prior(s, g, h, ACT), n, axis=0) + sigma * jax.random.normal(key, (b * n, h, OBS + ACT))
         cond = jnp.repeat(condition(s, g, stride), n, axis=0)
-        sampler = jax.jit(lambda x, c: euler_sample(gctm, state.ema_params, x, c, sampler_steps))
+        sampler = jax.jit(lambda x, c: euler_sample(gctm.denoiser(base.params, c), x, sampler_steps))
         fns[f'sampler{sampler_steps}_b{b}'] = lambda x1=x1, cond=cond, f=sampler: f(x1, cond)
     seconds = time_calls(fns, repeats=5, rounds=5)
     ms = {k: 1000 * v for k, v in seconds.items()}

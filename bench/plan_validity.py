@@ -47,7 +47,7 @@ def main():
             'prior': x1,
             'G(x1,1,0)': G(x1, 1.0, 0.0),
             'two-step chain': G(G(x1, 1.0, 0.2), 0.2, 0.0),
-            'FM Euler 20': euler_sample(tm.gctm, tm.params, x1, c, 20),
+            'FM Euler 20': euler_sample(tm.gctm.denoiser(tm.params, c), x1, 20),
         }
         rows[stride] = {}
         for name, v in plans.items():

@@ -33,8 +33,13 @@ def test_inpaint_sets_only_the_first_and_last_states():
 class _ConstantDenoiser:
     """g(x, t, t; c) = a fixed window and a count of calls: the Euler sampler must land on it."""
 
+    goal_input, inpaint_goal = False, True
+
     def __init__(self, x0):
         self.x0, self.calls = x0, 0
+
+    def denoiser(self, params, cond):
+        return lambda x, t: self.g(params, x, t, t, cond)
 
     def g(self, params, x, t, s, cond):
         self.calls += 1
@@ -63,7 +68,7 @@ def test_method_defaults_then_presets_and_set_override_them():
     assert not configs.load('cpu', {'train.method': 'diffuser'}).model.endpoint_input  # --set chooses it too
     plain = configs.load('cpu')
     assert plain.train.method == configs.Method.MCPLANNER and plain.model.endpoint_input
-    with pytest.raises(UserError, match='train.method is one of mcplanner, diffuser'):
+    with pytest.raises(UserError, match='train.method is one of mcplanner, diffuser, dd, diffuserlite, dv'):
         configs.load('cpu', method='difuser')
     # --planning paper on a Diffuser run keeps the method's own planner choices.
     assert configs.planning_of(cfg, named='paper').planner.num_candidates == 1

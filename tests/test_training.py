@@ -271,9 +271,9 @@ def test_critic_phase_trains_resumes_exactly_and_is_loaded(tmp_path, data_dir, t
     in one call equal 1 chunk, stop, resume; load_trained prefers it to the state's (absent) critic."""
     import shutil
 
-    from mcplanner.training import critic_loop
+    from mcplanner.training import phase
 
-    monkeypatch.setattr(critic_loop, 'CHUNK', 6)
+    monkeypatch.setattr(phase, 'CHUNK', 6)
     config = configs.apply_overrides(tiny_config, {'critic.steps': 12, 'critic.batch_size': 32})
     whole = str(tmp_path / 'whole')
     summary = loop.train(config, 'pointmaze-medium-navigate-v0', whole, data_dir, show_progress=False)

@@ -21,6 +21,9 @@ class ModelConfig:
     position_freqs: int = 0  # > 0: Fourier features of x_t's xy as extra network inputs (mazes; not in the paper)
     strides: tuple = (1, 4, 16)  # temporal strides of the training windows: dense and coarse levels, one model
     endpoint_input: bool = True  # start and goal enter the network and the prior's line (False: Diffuser's inpainting)
+    goal_input: bool = False  # without endpoint_input: the network is told the goal, or that it has none (DD's CFG)
+    inpaint_goal: bool = True  # without endpoint_input: the last keyframe's states are set to the goal
+    state_only: bool = False  # the loss covers the states; actions come from the inverse-dynamics model (DD, DL, DV)
 
 
 class Method(enum.StrEnum):
@@ -28,6 +31,9 @@ class Method(enum.StrEnum):
 
     MCPLANNER = 'mcplanner'  # the GCTM (Alg. 1) planned by Alg. 2
     DIFFUSER = 'diffuser'  # Diffuser: start and goal by inpainting, an iterative sampler (methods/diffuser.py)
+    DD = 'dd'  # Decision Diffuser: states only, classifier-free guidance on the goal, inverse dynamics
+    DIFFUSERLITE = 'diffuserlite'  # DiffuserLite: coarse-to-fine levels, few steps, many candidates by the critic
+    DV = 'dv'  # Diffusion Veteran: one jumpy level, many candidates by the critic, inverse dynamics
 
 
 class ConsistencyTarget(enum.StrEnum):
@@ -54,6 +60,7 @@ class TrainConfig:
     n_max: int = 1024
     teacher_steps: int = 2  # at most this many Heun steps from t to u (the EMA teacher)
     target: ConsistencyTarget = ConsistencyTarget.ONLINE  # whose G jumps the teacher's x_u on to s
+    goal_dropout: float = 0.0  # with model.goal_input: the goal is withheld from this fraction of windows (CFG)
     lambda_ode: float = 0.0  # > 0: G(x1, 1, 0) also pulled to the EMA's FM ODE solution from x1 (not in the paper)
     ode_steps: int = 16  # Heun steps of that solution (on the Karras grid)
     ode_subbatch: int = 8  # samples per batch for it (a uniform sub-batch)
@@ -72,6 +79,18 @@ class TrainConfig:
     val_every: int = 1000
     ckpt_every: int = 5000
     keep_checkpoints: int = 3
+
+
+@dataclasses.dataclass(frozen=True)
+class InverseConfig:
+    """The inverse-dynamics model a_t = f(s_t, s_{t+g}, g) of the state-only methods (methods/inverse_dynamics.py),
+    trained in its own phase; `max_gap` is the longest g: 1 for a stride-1 plan, the plan's stride for a jumpy one."""
+
+    hidden: tuple = (256, 256)
+    lr: float = 0.0003
+    steps: int = 20000
+    batch_size: int = 256
+    max_gap: int = 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,6 +138,8 @@ class PlannerConfig:
     replan_every: int = 8  # environment steps between decisions (a dense plan spans H - 1 = 31)
     action_gain: float = 1.0  # executed action = clip(gain * planned action) (planners/closed_loop.py says why)
     sample_steps: int = 256  # denoising steps of an iterative baseline's sampler (Diffuser's maze setting)
+    guidance: float = 1.0  # with model.goal_input: classifier-free guidance weight w (1: the conditional model alone)
+    dense_stride: int = 1  # stride of the executed level (> 1: jumpy plans, executed through inverse dynamics)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -148,6 +169,7 @@ class Config:
     model: ModelConfig = ModelConfig()
     train: TrainConfig = TrainConfig()
     critic: CriticConfig = CriticConfig()
+    inverse: InverseConfig = InverseConfig()
     planner: PlannerConfig = PlannerConfig()
     routing: RoutingConfig = RoutingConfig()
     eval: EvalConfig = EvalConfig()
@@ -156,17 +178,49 @@ class Config:
         return dataclasses.asdict(self)
 
 
+# What the sampled baselines share: conditioned by inpainting (no line, a standard Gaussian prior), no latent
+# refinement, fresh noise at every plan.
+_SAMPLED = {
+    'model.endpoint_input': False,
+    'model.prior_sigma': 1.0,
+    'planner.refine_steps': 0,
+    'planner.warm_start': False,
+}
+
 # Each baseline's own choices, from its paper's maze settings, applied over the named config and its presets and
 # under --set; a named config's "methods" section then names what the CPU reduces.
 METHOD_DEFAULTS = {
     Method.MCPLANNER: {},
-    Method.DIFFUSER: {
-        'model.endpoint_input': False,  # conditioned by inpainting alone
-        'model.prior_sigma': 1.0,  # a standard Gaussian prior, no line
-        'planner.num_candidates': 1,  # one sample, no value-based selection
-        'planner.refine_steps': 0,
-        'planner.warm_start': False,  # fresh noise at every plan (with one sample, a warm start would fix it)
-        'planner.sample_steps': 256,
+    # Diffuser: states and actions, one sample (no value-based selection), 256 steps.
+    Method.DIFFUSER: {**_SAMPLED, 'planner.num_candidates': 1, 'planner.sample_steps': 256},
+    # DD: the goal by classifier-free guidance (dropout 0.25, w 1.2), the start by inpainting, 200 steps.
+    Method.DD: {
+        **_SAMPLED,
+        'model.goal_input': True,
+        'model.inpaint_goal': False,
+        'model.state_only': True,
+        'train.goal_dropout': 0.25,
+        'planner.guidance': 1.2,
+        'planner.num_candidates': 1,
+        'planner.sample_steps': 200,
+    },
+    # DiffuserLite: the decision's coarse-to-fine levels, 64 candidates per level picked by the critic, 3 steps.
+    Method.DIFFUSERLITE: {
+        **_SAMPLED,
+        'model.state_only': True,
+        'planner.num_candidates': 64,
+        'planner.sample_steps': 3,
+    },
+    # DV: one jumpy level (32 keyframes x stride 16, its maze2d plan of 32 x 15 at the nearest trained stride),
+    # 50 candidates picked by the critic, actions from inverse dynamics over the jump, 20 steps.
+    Method.DV: {
+        **_SAMPLED,
+        'model.state_only': True,
+        'planner.num_candidates': 50,
+        'planner.sample_steps': 20,
+        'planner.dense_stride': 16,
+        'inverse.max_gap': 16,
+        'routing.reach': 0,  # waypoints only beyond one jumpy window (0: the largest stride's span)
     },
 }
 
@@ -252,9 +306,14 @@ def planning_of(run_config, overrides=None, named=None):
     routing.* keys are accepted; training settings are fixed by the checkpoint. `named` (e.g. 'paper', the
     paper's Alg. 2 without routing) takes the planner and routing sections of that named config instead of the
     run's own, before the overrides."""
-    if named is not None:  # that config's planning, with the run's method's own planner choices
-        base = load(named, method=run_config.train.method)
+    if named is not None:  # that config's planning, with the run's method's own planner choices as it trained
+        method = run_config.train.method
+        base = load(named, method=method)
+        data = _read(run_config.name) if run_config.name in NAMED else {}
+        own = [k for k in method_overrides(data, method) if k.partition('.')[0] in PLANNING]
+        kept = {k: getattr(getattr(run_config, k.partition('.')[0]), k.partition('.')[2]) for k in own}
         run_config = dataclasses.replace(run_config, planner=base.planner, routing=base.routing)
+        run_config = apply_overrides(run_config, kept)
     fixed = sorted(k for k in overrides or {} if k.partition('.')[0] not in PLANNING)
     if fixed:
         raise UserError(

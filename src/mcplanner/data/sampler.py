@@ -110,3 +110,29 @@ class GoalSampler:
             mask=np.where(at_goal, 0.0, 1.0).astype(np.float32),
             offset=np.where(in_episode, g - i, -1).astype(np.int32),
         )
+
+
+@dataclasses.dataclass
+class PairBatch:
+    obs: np.ndarray  # [B, obs_dim] normalized s_t
+    target: np.ndarray  # [B, obs_dim] normalized s_{t+g}
+    gap: np.ndarray  # [B] int32 g in 1..max_gap
+    action: np.ndarray  # [B, act_dim] normalized a_t
+
+
+class PairSampler:
+    """(s_t, s_{t+g}, g, a_t) batches for an inverse-dynamics model, g uniform in 1..max_gap (at most the steps
+    left in the episode), never crossing an episode's end."""
+
+    def __init__(self, observations, actions, terminals, normalizer, max_gap):
+        self.obs = normalizer.norm_obs(np.asarray(observations, dtype=np.float32))
+        self.act = normalizer.norm_act(np.asarray(actions, dtype=np.float32))
+        starts, ends = episode_bounds(terminals)
+        self._end = np.repeat(ends, ends - starts + 1)
+        self._valid = np.flatnonzero(np.arange(len(self.obs)) < self._end)  # has a next state in its episode
+        self.max_gap = int(max_gap)
+
+    def sample(self, rng, batch_size):
+        i = self._valid[rng.integers(len(self._valid), size=batch_size)]
+        gap = np.minimum(rng.integers(1, self.max_gap + 1, size=batch_size), self._end[i] - i)
+        return PairBatch(self.obs[i], self.obs[i + gap], gap.astype(np.int32), self.act[i])

@@ -4,9 +4,12 @@ from mcplanner.evaluation.reference import PUBLISHED
 
 
 def results_table(rows):
-    """rows: dicts with dataset, overall_success_mean, overall_success_std, seeds, episodes_per_task."""
+    """rows: dicts with dataset, overall_success_mean, overall_success_std, seeds, episodes_per_task, and the
+    `method` they measure (one for all rows; older results are MCPlanner's)."""
+    method = rows[0].get('method', 'mcplanner') if rows else 'mcplanner'
+    ours = 'MCPlanner (ours)' if method == 'mcplanner' else f'{method} (measured here)'
     lines = [
-        '| Environment | Dataset | MCPlanner (ours) | seeds x tasks x episodes | MCPlanner (paper) | best published |',
+        f'| Environment | Dataset | {ours} | seeds x tasks x episodes | MCPlanner (paper) | best published |',
         '|---|---|---|---|---|---|',
     ]
     for r in rows:

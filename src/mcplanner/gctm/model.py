@@ -46,6 +46,10 @@ class GCTM:
     prior_sigma: float  # std of the latent eps that perturbs x1
     position_freqs: int = 0  # > 0: x_t's xy enters the network also as Fourier features (position_features)
     endpoint_input: bool = True  # False: the network never sees start and goal and the line is zero (Diffuser)
+    goal_input: bool = False  # without endpoint_input: the condition is passed as the caller built it (DD's CFG:
+    # methods/diffuser.goal_condition puts a goal-given flag in the start's slots)
+    inpaint_goal: bool = True  # the sampled baselines' last keyframe is the goal (methods/diffuser.py)
+    state_only: bool = False  # the sampled baselines' loss covers the states only (methods/diffuser.py)
 
     def init(self, rng, horizon):
         """Network params for windows of `horizon` steps."""
@@ -68,8 +72,9 @@ class GCTM:
         return linear_prior(cond[:, :od], cond[:, od : 2 * od], horizon, self.net.out_dim - od)
 
     def _net_condition(self, cond):
-        """What the network is told of c: all of it, or (endpoint_input off) only the stride."""
-        return cond if self.endpoint_input else cond.at[:, :-1].set(0.0)
+        """What the network is told of c: all of it, or (endpoint_input off) only the stride, or (goal_input) the
+        goal-or-null layout the caller built."""
+        return cond if self.endpoint_input or self.goal_input else cond.at[:, :-1].set(0.0)
 
     def _stride_rows(self, cond):
         """Index of each sample's stride in `strides`, from the condition's log2(stride) / 5."""
@@ -126,4 +131,7 @@ def make_gctm(model_config, obs_dim, out_dim, stats):
         prior_sigma=float(model_config.prior_sigma),
         position_freqs=int(model_config.position_freqs),
         endpoint_input=bool(model_config.endpoint_input),
+        goal_input=bool(model_config.goal_input) and not model_config.endpoint_input,
+        inpaint_goal=bool(model_config.inpaint_goal),
+        state_only=bool(model_config.state_only),
     )

@@ -29,16 +29,17 @@ def fm_update(params, opt_state, batch, rng, *, gctm, tx, act_dim):
     return optax.apply_updates(params, updates), opt_state, loss
 
 
-def euler_sample(gctm, params, x1, cond, steps, known=None):
-    """Integrates the FM ODE from t = 1 to 0 in `steps` Euler steps of the denoiser (steps network calls).
-    `known` (x -> x), where given, writes what is known into x before every call and into the result (inpainting)."""
+def euler_sample(denoise, x1, steps, known=None):
+    """Integrates the FM ODE from t = 1 to 0 in `steps` Euler steps of `denoise` (x, t -> x0 estimate, e.g.
+    GCTM.denoiser(params, cond)). `known` (x -> x), where given, writes what is known into x before every call and
+    into the result (inpainting)."""
     times = jnp.linspace(1.0, 0.0, steps + 1)
     known = known or (lambda x: x)
 
     def body(x, k):
         x = known(x)
         t = jnp.full((x.shape[0],), times[k])
-        x0_hat = gctm.g(params, x, t, t, cond)
+        x0_hat = denoise(x, t)
         # x_t = (1 - t) x0 + t x1 => moving to u keeps the x0 estimate: x_u = x0_hat + (u / t)(x_t - x0_hat).
         return x0_hat + (times[k + 1] / times[k]) * (x - x0_hat), None
 

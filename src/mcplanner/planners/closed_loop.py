@@ -12,6 +12,10 @@ agent moves slower than the expert it learned from. A gain > 1 restores the data
 long routes (teleport, giant) and leaves large-navigate level (docs/RESULTS.md); the default stays 1 until every
 maze is measured with it.
 
+A state-only baseline (DD, DiffuserLite, DV) executes, at every step, its inverse-dynamics model's action from the
+observed state toward the dense plan's next keyframe (step_targets): a_t = f(s_t, s_plan, gap), as those methods
+do, with the plan itself made every `replan_every` steps like every method's.
+
 controller='line' (PointMaze only, where the action is a velocity) is the control row that measures the model's
 share of the routed planner: the decisions are the same, but each step executes the unit vector from the agent's
 xy toward the dense level's target (Decision.subgoal) instead of the model's action, so the GCTM's output is never
@@ -19,6 +23,7 @@ executed.
 """
 
 import dataclasses
+import functools
 import time
 
 import jax
@@ -73,6 +78,8 @@ class _Batch:
         self.length = np.zeros(e, np.int64)
         self.paths = [[o.copy()] for o in self.obs]
         self.actions, self.warm, self.first_plan = None, None, None
+        self.plan_states = None  # [E, H, obs] normalized: the dense plans, for inverse-dynamics actions
+        self.step_actions = None  # [E, act] raw: this step's inverse-dynamics actions (state-only methods)
         self.targets = np.zeros_like(self.obs)  # [E, obs] raw: the dense level's target of the last decision
         self.planned = np.zeros(e, bool)  # the env's first decision is in first_plan
         self.decisions, self.coarse_decisions = 0, 0  # env decisions, and those that used the coarse plan
@@ -115,7 +122,8 @@ class _Batch:
         if controller == 'line':
             direction = self.targets[i, :2] - self.obs[i, :2]
             return (direction / max(float(np.linalg.norm(direction)), 1e-6)).astype(np.float32)
-        return np.clip(gain * self.actions[i, k], -1.0, 1.0)
+        planned = self.actions[i, k] if self.step_actions is None else self.step_actions[i]
+        return np.clip(gain * planned, -1.0, 1.0)
 
     def step(self, k, gain, controller='model'):
         """Every running env executes action k of its plan (times `gain`, clipped to the action box), or with
@@ -148,6 +156,10 @@ def _decide(planner, batch, to_goal, key, mesh):
     batch.actions = np.zeros((len(batch.envs),) + d.dense.actions.shape[1:], np.float32)
     batch.actions[live] = np.asarray(batch.norm.denorm_act(np.asarray(d.dense.actions)))[: len(live)]
     batch.targets[live] = batch.norm.denorm_obs(np.asarray(d.subgoal))[: len(live)]
+    if planner.model.inverse_net is not None:
+        if batch.plan_states is None:
+            batch.plan_states = np.zeros((len(batch.envs),) + d.dense.states.shape[1:], np.float32)
+        batch.plan_states[live] = np.asarray(d.dense.states)[: len(live)]
     batch.decisions += len(live)
     batch.coarse_decisions += int(np.asarray(d.coarse_used)[: len(live)].sum())
     if not batch.planned[live].all():
@@ -161,6 +173,32 @@ def _decide(planner, batch, to_goal, key, mesh):
             'coarse_used': np.asarray(d.coarse_used)[:n],
         }
         batch.keep_first_plan(live, plan)
+
+
+def step_targets(k, dense_stride, horizon):
+    """(keyframe index, gap in steps) of the dense plan's next keyframe, `k` steps after the decision: the plan's
+    keyframe j lies j * dense_stride steps after it. Past the plan's end, its last keyframe, one step away."""
+    index = min(k // dense_stride + 1, horizon - 1)
+    return index, max(index * dense_stride - k, 1)
+
+
+@functools.cache
+def _inverse_fn(net):
+    return jax.jit(net.apply)
+
+
+def _inverse_step_actions(planner, batch, k):
+    """[E, act] raw: f(s_t, the plan's next keyframe, its gap) for every env (finished ones are not executed)."""
+    pm = planner.model
+    index, gap = step_targets(k, planner.config.dense_stride, pm.horizon)
+    e = len(batch.envs)
+    a = _inverse_fn(pm.inverse_net)(
+        planner.inverse_params,
+        batch.norm.norm_obs(batch.obs),
+        batch.plan_states[:, index],
+        np.full(e, min(gap, pm.inverse_net.max_gap), np.int32),
+    )
+    return batch.norm.denorm_act(np.asarray(a))
 
 
 def _rows(x, rows):
@@ -207,6 +245,10 @@ def run_episodes(
             _decide(planner, batch, to_goal, key, mesh)
             plan_seconds += time.perf_counter() - t0
             calls += 1
+        if planner.model.inverse_net is not None:  # counted as planning time: it is the method's controller
+            t0 = time.perf_counter()
+            batch.step_actions = _inverse_step_actions(planner, batch, k)
+            plan_seconds += time.perf_counter() - t0
         running = batch.active.copy()
         batch.step(k, gain, controller)
         ended = np.flatnonzero(running & ~batch.active)

@@ -3,9 +3,10 @@ plan verb: Alg. 2 for MCPlanner, a baseline's own sampler for a baseline; PLAN_V
 
 The critic's value V(s, g) gives an estimate d of the steps to the goal. The coarse level plans to the goal at the
 smallest trained stride k whose window spans d ((H - 1) k >= d), so the plan's duration matches the distance;
-its keyframe about one dense window ahead becomes the subgoal. The dense level plans at stride 1 from the current
-state to that subgoal (or straight to the target when it is within one dense window: then the coarse plan is not
-computed unless another row of the batch needs it); its actions are executed.
+its keyframe about one dense window ahead becomes the subgoal. The dense level plans at planner.dense_stride (1;
+DV's jumpy plans: 16) from the current state to that subgoal (or straight to the target when it is within one
+dense window: then the coarse plan is not computed unless another row of the batch needs it); its actions are
+executed.
 With routing (routing.waypoints > 0), a goal beyond routing.reach steps is replaced, for this decision, by the
 waypoint that planners/routing/target.py picks.
 """
@@ -22,7 +23,8 @@ from mcplanner.planners.baselines import diffuser
 from mcplanner.planners.mcplanner import Plan
 from mcplanner.planners.routing import target as target_lib
 
-PLAN_VERBS = {'mcplanner': mcplanner.plan, 'diffuser': diffuser.plan}  # train.method -> its levels' plan
+# train.method -> its levels' plan: Alg. 2, or the sampled baselines' verb (their choices are settings).
+PLAN_VERBS = {'mcplanner': mcplanner.plan, **{m: diffuser.plan for m in ('diffuser', 'dd', 'diffuserlite', 'dv')}}
 
 
 class Decision(NamedTuple):
@@ -108,7 +110,8 @@ def decide(planner, obs, goal, rng, *, to_goal=None, warm=None, force_stride=Non
     the critic's distance."""
     pm, pc = planner.model, planner.config
     k_coarse, k_dense = jax.random.split(rng)
-    dense_span = pm.horizon - 1
+    dense_stride = pc.dense_stride
+    dense_span = (pm.horizon - 1) * dense_stride
     target, distance, route, found = coarse_target(planner, obs, goal, to_goal)
     stride = choose_stride(distance, planner.strides, pm.horizon)
     if force_stride is not None:
@@ -117,15 +120,16 @@ def decide(planner, obs, goal, rng, *, to_goal=None, warm=None, force_stride=Non
     # The keyframe about one dense window ahead: index ceil((H - 1) / k), at most the last one.
     j = jnp.minimum(jnp.ceil(dense_span / stride).astype(jnp.int32), pm.horizon - 1)
     warm_coarse, warm_dense = (None, None) if warm is None else warm
-    near = (stride <= 1) | (distance <= dense_span)
+    near = (stride <= dense_stride) | (distance <= dense_span)
     coarse = coarse_plan(planner, obs, target, stride, k_coarse, warm_coarse, ~near)
     subgoal = jnp.where(near[:, None], target, coarse.states[jnp.arange(obs.shape[0]), j])
-    progress_at = min(pc.replan_every, pm.horizon - 1) if pc.dense_value == 'progress' else 0
+    # The keyframe where the executed part of the dense plan ends.
+    progress_at = min(-(-pc.replan_every // dense_stride), pm.horizon - 1) if pc.dense_value == 'progress' else 0
     dense = PLAN_VERBS[pm.method](
         planner,
         obs,
         subgoal,
-        jnp.ones_like(stride),
+        jnp.full_like(stride, dense_stride),
         k_dense,
         warm=warm_dense,
         progress_at=progress_at,

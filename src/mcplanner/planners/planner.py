@@ -24,6 +24,7 @@ class PlannerModel:
     horizon: int
     discount: float
     method: str = 'mcplanner'  # the run's train.method: which model's plan verb the decision calls
+    inverse_net: object | None = None  # a state-only baseline's inverse dynamics (methods/inverse_dynamics.py)
 
 
 @flax.struct.dataclass
@@ -36,6 +37,7 @@ class Planner:
     routing_config: configs.RoutingConfig = flax.struct.field(pytree_node=False)
     strides: tuple = flax.struct.field(pytree_node=False)  # the coarse level's choices (the run's trained strides)
     sigma: float = flax.struct.field(pytree_node=False)  # the latent's std (model.prior_sigma)
+    inverse_params: dict | None = None  # the inverse-dynamics model's, with model.inverse_net
 
 
 def planner_model(trained):
@@ -48,6 +50,7 @@ def planner_model(trained):
         horizon=trained.config.model.horizon,
         discount=trained.config.critic.discount,
         method=str(trained.config.train.method),
+        inverse_net=trained.inverse_net,
     )
 
 
@@ -55,6 +58,14 @@ def make_planner(trained, config=None):
     """The Planner of a trained run with `config` (a Config; default: the run's own), its routing built from the
     run's files (planners/routing)."""
     config = config or trained.config
+    strides = tuple(int(k) for k in trained.strides)
+    if config.planner.dense_stride not in strides:
+        from mcplanner.errors import UserError
+
+        raise UserError(
+            f'planner.dense_stride {config.planner.dense_stride} is not a stride {trained.workdir} was trained on '
+            f'{list(strides)}; pass --set planner.dense_stride=K with one of them'
+        )
     pm = planner_model(trained)
     return Planner(
         params=trained.params,
@@ -63,6 +74,7 @@ def make_planner(trained, config=None):
         model=pm,
         config=config.planner,
         routing_config=config.routing,
-        strides=tuple(int(k) for k in trained.strides),
+        strides=strides,
         sigma=float(trained.config.model.prior_sigma),
+        inverse_params=trained.inverse_params,
     )

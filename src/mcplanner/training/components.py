@@ -11,7 +11,7 @@ from mcplanner import configs, run_folder
 from mcplanner.data.normalizer import Normalizer
 from mcplanner.gctm.model import make_gctm
 from mcplanner.gctm.prior import linear_prior
-from mcplanner.training import checkpoint, critic_loop, critic_update
+from mcplanner.training import checkpoint, critic_loop, critic_update, inverse_loop
 from mcplanner.training.update import TrainState, make_optimizer
 
 
@@ -72,6 +72,8 @@ class TrainedModel:
     strides: tuple = ()  # the strides it was trained on (a stitch dataset's short episodes allow fewer)
     workdir: str = ''
     dataset_dir: str | None = None  # the --dataset-dir it was trained from (None: the default folder)
+    inverse_net: object | None = None  # a state-only baseline's inverse dynamics (RUN/inverse)
+    inverse_params: dict | None = None
 
 
 def load_trained(workdir, step=None):
@@ -96,6 +98,11 @@ def load_trained(workdir, step=None):
         critic_net, critic_params = state.critic.net, state.critic.params
     else:
         critic_net, critic_params = None, None
+    inverse_net, inverse_params = inverse_loop.load_inverse(workdir) or (None, None)
+    if config.model.state_only and inverse_net is None:
+        from mcplanner.errors import UserError
+
+        raise UserError(f'{workdir} is a state-only run without RUN/inverse; resume its training with --resume')
     return TrainedModel(
         config=config,
         gctm=gctm,
@@ -110,4 +117,6 @@ def load_trained(workdir, step=None):
         strides=tuple(int(k) for k in record.get('strides', config.model.strides)),
         workdir=str(workdir),
         dataset_dir=record.get('dataset_dir'),
+        inverse_net=inverse_net,
+        inverse_params=inverse_params,
     )

@@ -4,26 +4,19 @@ Trained beside the GCTM at the GCTM's batch (64), the critic sees too few goals 
 updates it ranked goals no better than the straight-line distance (docs/DESIGN.md). An MLP update at batch 1024
 costs a few ms, so its own phase buys 16x the data per step for a fraction of the GCTM's time. It lives in its
 own checkpoint folder, RUN/critic, so it can be (re)trained for an existing run (`mcplanner train --critic-only`).
-Resuming is exact: every chunk's batches are a pure function of (seed, step).
+Resuming is exact: every chunk's batches are a pure function of (seed, step) (training/phase.py).
 """
 
-import functools
-import math
 import os
-import time
 
 import jax
 import numpy as np
-from tqdm import tqdm
 
-from mcplanner import run_folder, sharding
+from mcplanner import run_folder
 from mcplanner.data.normalizer import Normalizer
 from mcplanner.data.sampler import GoalSampler
 from mcplanner.errors import UserError
-from mcplanner.training import checkpoint, critic_update
-from mcplanner.training.logger import process_logger
-
-CHUNK = 250  # updates per jitted scan (one host round trip, one progress-bar tick)
+from mcplanner.training import checkpoint, critic_update, phase
 
 
 def critic_dir(workdir):
@@ -36,24 +29,6 @@ def _saved_config(mngr):
 
     record, _ = checkpoint.restore_record(mngr)
     return configs.from_dict({'critic': record['critic_config']}).critic
-
-
-def _stacked_batches(goals, seed, first_step, count, batch_size):
-    """[count, B, ...] goal batches; batch k is drawn from the RNG of (seed, first_step + k), as the GCTM loop's."""
-    parts = [vars(goals.sample(np.random.default_rng([seed, first_step + k, 7]), batch_size)) for k in range(count)]
-    return {key: np.stack([p[key] for p in parts]) for key in parts[0]}
-
-
-@functools.cache
-def _scan_fn(critic_config):
-    def run(state, batches):
-        def body(s, b):
-            return critic_update.step(s, b, critic_config)
-
-        state, metrics = jax.lax.scan(body, state, batches)
-        return state, jax.tree.map(lambda m: m.mean(), metrics)
-
-    return jax.jit(run)
 
 
 def train_critic(config, observations, terminals, normalizer, workdir, show_progress=True, mesh=None):
@@ -75,34 +50,19 @@ def train_critic(config, observations, terminals, normalizer, workdir, show_prog
         state, _, start = checkpoint.restore(mngr, state)
     if start >= cc.steps:
         return {'critic_steps': int(start), 'critic_minutes_this_call': 0.0}
-    mesh = mesh or sharding.make_mesh(1)
-    sharding.check_divisible(cc.batch_size, mesh, 'critic.batch_size')
-    state = sharding.replicate(state, mesh)
     goals = GoalSampler(observations, terminals, normalizer, cc.discount)
-    scan = _scan_fn(cc)
-    logger = process_logger(run_folder.path(workdir, run_folder.CRITIC_METRICS), resume_step=start)
-    t0 = time.time()
-    bar = tqdm(total=cc.steps, initial=start, desc='train critic', unit='step', disable=not show_progress)
-    step = start
-    while step < cc.steps:
-        count = min(CHUNK, cc.steps - step)
-        batches = sharding.split(_stacked_batches(goals, seed, step, count, cc.batch_size), mesh, axis=1)
-        tc = time.time()
-        state, metrics = scan(state, batches)
-        host = {k: float(v) for k, v in jax.device_get(metrics).items()}
-        if not all(math.isfinite(v) for v in host.values()):
-            raise UserError(
-                f'non-finite critic loss between steps {step} and {step + count}; stopped. The last good critic '
-                f'checkpoint (step {step}) is kept in {critic_dir(workdir)}; lower critic.lr and rerun.'
-            )
-        step += count
-        host['time/steps_per_s'] = count / max(time.time() - tc, 1e-9)
-        logger.log(step, host)
-        checkpoint.save(mngr, step, state, record)
-        bar.update(count)
-        bar.set_postfix(loss=f'{host["critic/value_loss"]:.3f}')
-    bar.close()
-    return {'critic_steps': int(step), 'critic_minutes_this_call': round((time.time() - t0) / 60, 3)}
+    spec = phase.Phase(
+        name='critic',
+        folder=critic_dir(workdir),
+        metrics_path=run_folder.path(workdir, run_folder.CRITIC_METRICS),
+        steps=cc.steps,
+        batch_size=cc.batch_size,
+        loss_key='critic/value_loss',
+        config_key='critic',
+    )
+    batches = (goals, seed, 7)  # stream 7: as the GCTM loop's goal batches
+    _, minutes = phase.run(spec, mngr, state, start, critic_update.step, cc, batches, record, show_progress, mesh)
+    return {'critic_steps': int(cc.steps), 'critic_minutes_this_call': round(minutes, 3)}
 
 
 def load_critic(workdir, normalizer):

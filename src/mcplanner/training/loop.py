@@ -19,6 +19,7 @@ from mcplanner.storage import read_json, write_json
 from mcplanner.training import checkpoint
 from mcplanner.training.components import critic_alongside, init_state, preconditioning_stats
 from mcplanner.training.critic_loop import train_critic
+from mcplanner.training.inverse_loop import train_inverse
 from mcplanner.training.logger import process_logger
 from mcplanner.training.update import step_grid, update, validation_losses
 
@@ -41,7 +42,9 @@ class TrainingData:
     """The samplers of one dataset: multi-stride windows (train and validation) and the critic's goal batches."""
 
     observations: np.ndarray
+    actions: np.ndarray
     terminals: np.ndarray
+    window_terminals: np.ndarray  # the episode ends the windows keep to (with train.split_at_jumps, also teleports)
     windows: WindowSampler
     val_windows: WindowSampler | None  # None: validation episodes too short for any window
     goals: GoalSampler
@@ -55,14 +58,15 @@ def load_data(config, dataset, dataset_dir):
     cut = jumps.split if config.train.split_at_jumps else (lambda obs, terminals: terminals)
     h, strides = config.model.horizon, config.model.strides
     obs, act, term = train_arrays['observations'], train_arrays['actions'], train_arrays['terminals']
-    windows = WindowSampler(obs, act, cut(obs, term), h, strides)
+    window_term = cut(obs, term)
+    windows = WindowSampler(obs, act, window_term, h, strides)
     try:
         v_obs, v_term = val_arrays['observations'], val_arrays['terminals']
         val = WindowSampler(v_obs, val_arrays['actions'], cut(v_obs, v_term), h, windows.strides, windows.normalizer)
     except ValueError:
         val = None
     goals = GoalSampler(obs, term, windows.normalizer, config.critic.discount)
-    return TrainingData(obs, term, windows, val, goals, obs.shape[1], act.shape[1])
+    return TrainingData(obs, act, term, window_term, windows, val, goals, obs.shape[1], act.shape[1])
 
 
 def _critic_only(config, dataset, workdir, data, show_progress, mesh):
@@ -144,11 +148,24 @@ def train(
     done = read_json(os.path.join(workdir, f'train_summary_{end}.json')) if start_step >= end else None
     if done is not None:  # --resume on a finished run: nothing to do, and its summary stays as it was
         return done
-    critic_summary = {}
+    phase_summary = {}
     if config.critic.enabled and not critic_alongside(config):
         normalizer = data.windows.normalizer
-        critic_summary = train_critic(
+        phase_summary = train_critic(
             config, data.observations, data.terminals, normalizer, workdir, show_progress, mesh
+        )
+    if config.model.state_only:
+        phase_summary.update(
+            train_inverse(
+                config,
+                data.observations,
+                data.actions,
+                data.window_terminals,
+                data.windows.normalizer,
+                workdir,
+                show_progress,
+                mesh,
+            )
         )
     gctm = make_gctm(config.model, data.obs_dim, data.obs_dim + data.act_dim, stats)
     state, tx = init_state(config, gctm, data.obs_dim, data.act_dim)
@@ -157,7 +174,7 @@ def train(
     write_json(run_folder.path(workdir, run_folder.CONFIG), {**config.to_dict(), 'dataset': dataset})
     loop = _Loop(config, workdir, data, gctm, tx, mngr, _record(config, dataset, dataset_dir, data, stats), mesh)
     loop.minutes_before = _minutes_before(workdir, resuming, start_step)
-    loop.critic_minutes = critic_summary.get('critic_minutes_this_call', 0.0)
+    loop.phase_minutes = sum(phase_summary.get(f'{p}_minutes_this_call', 0.0) for p in ('critic', 'inverse'))
     t0 = time.time()
     loop.run(state, start_step, end, resume, tensorboard, show_progress, desc=f'train {dataset}')
     summary = {
@@ -165,8 +182,8 @@ def train(
         'config': config.name,
         'steps': int(end),
         'resumed_from': int(start_step),
-        'minutes_this_call': round((time.time() - t0) / 60 + loop.critic_minutes, 3),
-        **critic_summary,
+        'minutes_this_call': round((time.time() - t0) / 60 + loop.phase_minutes, 3),
+        **phase_summary,
         'devices': mesh.size,
         'hardware': hardware.describe(),
     }
@@ -183,7 +200,7 @@ class _Loop:
         self.config, self.tc, self.workdir, self.data, self.mesh = config, config.train, workdir, data, mesh
         self.static = dict(gctm=gctm, train_config=config.train, act_dim=data.act_dim)
         self.tx, self.mngr, self.record = tx, mngr, record
-        self.minutes_before, self.critic_minutes = 0.0, 0.0
+        self.minutes_before, self.phase_minutes = 0.0, 0.0
 
     def run(self, state, start_step, end, resume, tensorboard, show_progress, desc):
         tc = self.tc
@@ -256,5 +273,5 @@ class _Loop:
         checkpoint.save(self.mngr, done, state, self.record)
         self.last_good = done
         if self.minutes_before is not None and sharding.is_main_process():
-            minutes = self.minutes_before + self.critic_minutes + (time.time() - self.t0) / 60
+            minutes = self.minutes_before + self.phase_minutes + (time.time() - self.t0) / 60
             write_json(run_folder.path(self.workdir, run_folder.CLOCK), {'step': done, 'minutes': round(minutes, 3)})

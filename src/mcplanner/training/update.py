@@ -124,8 +124,8 @@ def gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, gri
 
 def method_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, grid):
     """(total, terms) of the run's train.method: the GCTM's four terms, or a baseline's own loss."""
-    if train_config.method == Method.DIFFUSER:
-        return diffuser.loss(gctm, params, batch, rng)
+    if train_config.method != Method.MCPLANNER:  # the sampled baselines share Diffuser's model (methods/diffuser.py)
+        return diffuser.loss(gctm, params, batch, rng, train_config.goal_dropout)
     return gctm_losses(gctm, train_config, act_dim, params, ema_params, batch, rng, grid)
 
 
