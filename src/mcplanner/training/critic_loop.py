@@ -7,8 +7,6 @@ own checkpoint folder, RUN/critic, so it can be (re)trained for an existing run 
 Resuming is exact: every chunk's batches are a pure function of (seed, step) (training/phase.py).
 """
 
-import os
-
 import jax
 import numpy as np
 
@@ -35,11 +33,10 @@ def train_critic(config, observations, terminals, normalizer, workdir, show_prog
     """Trains (or resumes, or skips when finished) the critic of `workdir`; returns a summary dict. With a
     `mesh` (mcplanner/sharding.py) each batch is split over its devices and the state replicated."""
     cc, seed = config.critic, config.train.seed
-    mngr = checkpoint.manager(critic_dir(workdir), keep=1)
     record = {'critic_config': config.to_dict()['critic'], 'normalizer': normalizer.to_dict(), 'seed': seed}
     state = critic_update.create(jax.random.PRNGKey(seed + 1), observations.shape[1], cc)
-    start = 0
-    if mngr.latest_step() is not None:
+
+    def check(mngr):
         saved = _saved_config(mngr)
         for key in ('hidden', 'position_freqs'):
             if getattr(saved, key) != getattr(cc, key):
@@ -47,10 +44,7 @@ def train_critic(config, observations, terminals, normalizer, workdir, show_prog
                     f'{critic_dir(workdir)} holds a critic with {key} {getattr(saved, key)}, the config asks for '
                     f'{getattr(cc, key)}; delete that folder to retrain it, or pass --set critic.{key}=...'
                 )
-        state, _, start = checkpoint.restore(mngr, state)
-    if start >= cc.steps:
-        return {'critic_steps': int(start), 'critic_minutes_this_call': 0.0}
-    goals = GoalSampler(observations, terminals, normalizer, cc.discount)
+
     spec = phase.Phase(
         name='critic',
         folder=critic_dir(workdir),
@@ -60,19 +54,18 @@ def train_critic(config, observations, terminals, normalizer, workdir, show_prog
         loss_key='critic/value_loss',
         config_key='critic',
     )
-    batches = (goals, seed, 7)  # stream 7: as the GCTM loop's goal batches
-    _, minutes = phase.run(spec, mngr, state, start, critic_update.step, cc, batches, record, show_progress, mesh)
-    return {'critic_steps': int(cc.steps), 'critic_minutes_this_call': round(minutes, 3)}
+    # stream 7: as the GCTM loop's goal batches
+    batches = lambda: (GoalSampler(observations, terminals, normalizer, cc.discount), seed, 7)  # noqa: E731
+    steps, minutes = phase.train(spec, state, critic_update.step, cc, batches, record, show_progress, mesh, check)
+    return {'critic_steps': steps, 'critic_minutes_this_call': round(minutes, 3)}
 
 
 def load_critic(workdir, normalizer):
     """(net, params) of RUN/critic, or None where the run has no separately trained critic."""
-    if not os.path.isdir(critic_dir(workdir)):
+    found = phase.saved(critic_dir(workdir))
+    if found is None:
         return None
-    mngr = checkpoint.manager(critic_dir(workdir), read_only=True)
-    if mngr.latest_step() is None:
-        return None
-    record, _ = checkpoint.restore_record(mngr)
+    mngr, record = found
     saved = Normalizer.from_dict(record['normalizer'])
     if not np.allclose(saved.obs_mean, normalizer.obs_mean) or not np.allclose(saved.obs_std, normalizer.obs_std):
         raise UserError(f'{critic_dir(workdir)} was trained with another normalizer than the run; retrain it')

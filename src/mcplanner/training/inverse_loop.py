@@ -2,8 +2,6 @@
 `inverse.steps` regression updates at `inverse.batch_size` into RUN/inverse, after the critic's phase and before
 the trajectory model's. Resuming is exact: every chunk's batches are a pure function of (seed, step)."""
 
-import os
-
 import jax
 
 from mcplanner import run_folder
@@ -23,16 +21,9 @@ def _fresh(config, obs_dim, act_dim):
 def train_inverse(config, observations, actions, terminals, normalizer, workdir, show_progress=True, mesh=None):
     """Trains (or resumes, or skips when finished) the inverse-dynamics model of `workdir`; a summary dict."""
     ic, seed = config.inverse, config.train.seed
-    mngr = checkpoint.manager(inverse_dir(workdir), keep=1)
     record = {'inverse_config': config.to_dict()['inverse'], 'obs_dim': int(observations.shape[1])}
     record['act_dim'] = int(actions.shape[1])
     state = _fresh(config, observations.shape[1], actions.shape[1])
-    start = 0
-    if mngr.latest_step() is not None:
-        state, _, start = checkpoint.restore(mngr, state)
-    if start >= ic.steps:
-        return {'inverse_steps': int(start), 'inverse_minutes_this_call': 0.0}
-    pairs = PairSampler(observations, actions, terminals, normalizer, ic.max_gap)
     spec = phase.Phase(
         name='inverse dynamics',
         folder=inverse_dir(workdir),
@@ -42,21 +33,19 @@ def train_inverse(config, observations, actions, terminals, normalizer, workdir,
         loss_key='inverse/loss',
         config_key='inverse',
     )
-    batches = (pairs, seed, 11)
-    _, minutes = phase.run(spec, mngr, state, start, inverse_dynamics.step, ic, batches, record, show_progress, mesh)
-    return {'inverse_steps': int(ic.steps), 'inverse_minutes_this_call': round(minutes, 3)}
+    batches = lambda: (PairSampler(observations, actions, terminals, normalizer, ic.max_gap), seed, 11)  # noqa: E731
+    steps, minutes = phase.train(spec, state, inverse_dynamics.step, ic, batches, record, show_progress, mesh)
+    return {'inverse_steps': steps, 'inverse_minutes_this_call': round(minutes, 3)}
 
 
 def load_inverse(workdir):
     """(net, params) of RUN/inverse, or None where the run has none."""
-    if not os.path.isdir(inverse_dir(workdir)):
-        return None
-    mngr = checkpoint.manager(inverse_dir(workdir), read_only=True)
-    if mngr.latest_step() is None:
+    found = phase.saved(inverse_dir(workdir))
+    if found is None:
         return None
     from mcplanner import configs
 
-    record, _ = checkpoint.restore_record(mngr)
+    mngr, record = found
     saved = configs.from_dict({'inverse': record['inverse_config']})
     state, _, _ = checkpoint.restore(mngr, _fresh(saved, record['obs_dim'], record['act_dim']))
     return state.net, state.params

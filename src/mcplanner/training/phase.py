@@ -5,6 +5,7 @@ chunk. Resuming is exact when every chunk's batches are a pure function of (seed
 import dataclasses
 import functools
 import math
+import os
 import time
 
 import jax
@@ -82,3 +83,29 @@ def run(phase, mngr, state, start, step, config, batches, record, show_progress=
         bar.set_postfix(loss=f'{host[phase.loss_key]:.3f}')
     bar.close()
     return state, (time.time() - t0) / 60
+
+
+def train(phase, state, step, config, batches, record, show_progress=True, mesh=None, check=None):
+    """Trains, resumes or (finished) skips the phase in phase.folder from the fresh `state`: `check(mngr)`, where
+    given, vets a saved checkpoint before it is restored; batches() -> (sampler, seed, stream), built only when
+    there is work left. Returns (the steps done, the minutes of this call)."""
+    mngr = checkpoint.manager(phase.folder, keep=1)
+    start = 0
+    if mngr.latest_step() is not None:
+        if check is not None:
+            check(mngr)
+        state, _, start = checkpoint.restore(mngr, state)
+    if start >= phase.steps:
+        return int(start), 0.0
+    _, minutes = run(phase, mngr, state, start, step, config, batches(), record, show_progress, mesh)
+    return int(phase.steps), minutes
+
+
+def saved(folder):
+    """(read-only manager, record) of a phase's latest checkpoint in `folder`, or None where it has none."""
+    if not os.path.isdir(folder):
+        return None
+    mngr = checkpoint.manager(folder, read_only=True)
+    if mngr.latest_step() is None:
+        return None
+    return mngr, checkpoint.restore_record(mngr)[0]
