@@ -152,7 +152,7 @@ def fresh_planner(name, method='mcplanner', obs_dim=2, act_dim=2):
     state, _ = init_state(config, gctm, obs_dim, act_dim)
     critic = critic_update.create(jax.random.PRNGKey(1), obs_dim, config.critic)
     inverse = None
-    if config.model.state_only:
+    if configs.executes_inverse(config):
         inverse = inverse_dynamics.create(jax.random.PRNGKey(2), obs_dim, act_dim, config.inverse)
     pm = PlannerModel(
         gctm,

@@ -5,6 +5,10 @@ share of the routed planner's success on a PointMaze dataset:
     routed        the run's own planner and routing (the `cpu` config's: MCPlanner + the routing layer)
     model_out     the routed planner's decisions, but each step executes the unit vector toward the dense
                   level's target instead of the model's action (planners/closed_loop.py, controller 'line')
+    as_published_inverse, routed_inverse
+                  the same decisions as as_published / routed, each step executing the run's inverse-dynamics
+                  model toward the dense plan's next state (planner.execute 'inverse'; the run needs RUN/inverse:
+                  `mcplanner train NAME --workdir RUN --inverse-only`): the model's states without its actions
 
     python bench/planners.py --checkpoint RUN [RUN ...] --eval-seed 1 [--episodes 50]
         --out docs/results/planners_pointmaze-medium-navigate-v0.json
@@ -26,17 +30,21 @@ sys.path.insert(0, __file__.rsplit('/', 1)[0])
 from common import run_parser, seed_summary  # noqa: E402
 
 TASKS = (1, 2, 3, 4, 5)
-PLANNERS = {  # name -> (named config whose planner and routing it uses, or None for the run's own; controller)
-    'as_published': ('paper', 'model'),
-    'routed': (None, 'model'),
-    'model_out': (None, 'line'),
+INVERSE = {'planner.execute': 'inverse'}
+PLANNERS = {  # name -> (named config whose planning it uses, or None for the run's own; controller; overrides)
+    'as_published': ('paper', 'model', None),
+    'routed': (None, 'model', None),
+    'model_out': (None, 'line', None),
+    'as_published_inverse': ('paper', 'model', INVERSE),
+    'routed_inverse': (None, 'model', INVERSE),
 }
+DEFAULT_PLANNERS = ('as_published', 'routed', 'model_out')
 
 
-def one_planner(runs, named, controller, episodes, seed):
+def one_planner(runs, named, controller, overrides, episodes, seed):
     per_run = []
     for trained in runs:
-        config = configs.planning_of(trained.config, None, named)
+        config = configs.planning_of(trained.config, overrides, named)
         result, _, _ = evaluate(trained, TASKS, episodes, seed, config, False, controller)
         per_run.append(result)
         print(f'  seed {trained.config.train.seed}: {result["overall_success"]:.1f}%', flush=True)
@@ -45,6 +53,7 @@ def one_planner(runs, named, controller, episodes, seed):
         'coarse_used_fraction': float(np.mean([r['coarse_used_fraction'] for r in per_run])),
         'named_config': named,
         'controller': controller,
+        'overrides': overrides or {},
     }
 
 
@@ -52,7 +61,7 @@ def main():
     p = run_parser(__doc__, many=True)
     p.add_argument('--eval-seed', type=int, default=1, help='default 1: a seed no setting was tuned on')
     p.add_argument('--episodes', type=int, default=50, help='per task (OGBench: 50)')
-    p.add_argument('--planners', nargs='+', default=list(PLANNERS), choices=list(PLANNERS))
+    p.add_argument('--planners', nargs='+', default=list(DEFAULT_PLANNERS), choices=list(PLANNERS))
     args = p.parse_args()
     t0 = time.time()
     runs = [load_trained(d) for d in args.checkpoint]

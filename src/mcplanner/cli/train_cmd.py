@@ -43,6 +43,12 @@ def add_parser(sub):
         action='store_true',
         help='train only the critic (its own phase, into WORKDIR/critic), e.g. for a run trained without one',
     )
+    p.add_argument(
+        '--inverse-only',
+        action='store_true',
+        help='train only the inverse-dynamics model (its own phase, into WORKDIR/inverse), e.g. to execute a '
+        'trained MCPlanner run through it with `eval --set planner.execute=inverse`',
+    )
     add_device_args(p, multi_host=True)
     p.add_argument('--no-progress', action='store_true')
     p.set_defaults(func=run)
@@ -63,6 +69,7 @@ def run(args):
         show_progress=not args.no_progress,
         tensorboard=args.tensorboard,
         critic_only=args.critic_only,
+        inverse_only=args.inverse_only,
         devices=args.devices,
     )
     summary['command'] = command_line()

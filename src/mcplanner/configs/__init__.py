@@ -116,6 +116,11 @@ class DenseValue(enum.StrEnum):
     PROGRESS = 'progress'  # hops + V(tau_j, goal) where the executed part of the plan ends
 
 
+class Execute(enum.StrEnum):
+    ACTIONS = 'actions'  # the dense plan's own actions, in order, until the next decision
+    INVERSE = 'inverse'  # every step, f(observed state, the plan's next keyframe, gap) of the inverse model
+
+
 class Draw(enum.StrEnum):
     RANDOM = 'random'  # uniform over the data's rows
     COVER = 'cover'  # farthest-point sampling: spread evenly over the space the data visits
@@ -140,6 +145,7 @@ class PlannerConfig:
     sample_steps: int = 256  # denoising steps of an iterative baseline's sampler (Diffuser's maze setting)
     guidance: float = 1.0  # with model.goal_input: classifier-free guidance weight w (1: the conditional model alone)
     dense_stride: int = 1  # stride of the executed level (> 1: jumpy plans, executed through inverse dynamics)
+    execute: Execute = Execute.ACTIONS  # what the closed loop executes (a state-only model: always INVERSE)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -176,6 +182,13 @@ class Config:
 
     def to_dict(self):
         return dataclasses.asdict(self)
+
+
+def executes_inverse(config):
+    """Whether `config`'s closed loop executes the inverse-dynamics model's actions: always for a state-only model
+    (its plans have no actions), and for any model with planner.execute 'inverse'. Such a run trains the inverse
+    model in its own phase."""
+    return config.model.state_only or config.planner.execute == Execute.INVERSE
 
 
 # What the sampled baselines share: conditioned by inpainting (no line, a standard Gaussian prior), no latent

@@ -19,16 +19,17 @@ from mcplanner.training.components import load_trained
 
 
 def train_minutes(workdir):
-    """Wall minutes of all training calls of a run: GCTM (with any critic phase) and `--critic-only` calls. The
-    GCTM's come from RUN/train_clock.json (up to the latest checkpoint, killed calls included) where the run has
-    one, else from the calls' summaries (a killed call wrote none)."""
+    """Wall minutes of all training calls of a run: GCTM (with any critic or inverse phase), `--critic-only` and
+    `--inverse-only` calls. The GCTM's come from RUN/train_clock.json (up to the latest checkpoint, killed calls
+    included) where the run has one, else from the calls' summaries (a killed call wrote none)."""
     clock = read_json(run_folder.path(workdir, run_folder.CLOCK))
     if clock is not None:
         total = clock['minutes']
     else:
         total = sum(read_json(p)['minutes_this_call'] for p in glob.glob(os.path.join(workdir, 'train_summary_*.json')))
-    for path in glob.glob(os.path.join(workdir, 'critic_summary_*.json')):
-        total += read_json(path)['critic_minutes_this_call']
+    for phase in ('critic', 'inverse'):
+        for path in glob.glob(os.path.join(workdir, f'{phase}_summary_*.json')):
+            total += read_json(path)[f'{phase}_minutes_this_call']
     return round(total, 2)
 
 

@@ -14,7 +14,8 @@ maze is measured with it.
 
 A state-only baseline (DD, DiffuserLite, DV) executes, at every step, its inverse-dynamics model's action from the
 observed state toward the dense plan's next keyframe (step_targets): a_t = f(s_t, s_plan, gap), as those methods
-do, with the plan itself made every `replan_every` steps like every method's.
+do, with the plan itself made every `replan_every` steps like every method's. Any other run does the same with
+planner.execute 'inverse' (configs.executes_inverse): its planned states are followed and its actions unused.
 
 controller='line' (PointMaze only, where the action is a velocity) is the control row that measures the model's
 share of the routed planner: the decisions are the same, but each step executes the unit vector from the agent's

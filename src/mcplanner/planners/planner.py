@@ -40,8 +40,18 @@ class Planner:
     inverse_params: dict | None = None  # the inverse-dynamics model's, with model.inverse_net
 
 
-def planner_model(trained):
-    """PlannerModel of a TrainedModel (training/components.load_trained)."""
+def planner_model(trained, config=None):
+    """PlannerModel of a TrainedModel (training/components.load_trained) planned with `config` (default: the
+    run's own): its inverse model is kept only where that config executes through it."""
+    config = config or trained.config
+    executes = configs.executes_inverse(config)
+    if executes and trained.inverse_net is None:
+        from mcplanner.errors import UserError
+
+        raise UserError(
+            f'planner.execute is inverse but {trained.workdir} has no inverse-dynamics model (RUN/inverse); train '
+            f'one with `mcplanner train {trained.dataset} --workdir {trained.workdir} --inverse-only`'
+        )
     return PlannerModel(
         gctm=trained.gctm,
         critic_net=trained.critic_net,
@@ -50,7 +60,7 @@ def planner_model(trained):
         horizon=trained.config.model.horizon,
         discount=trained.config.critic.discount,
         method=str(trained.config.train.method),
-        inverse_net=trained.inverse_net,
+        inverse_net=trained.inverse_net if executes else None,
     )
 
 
@@ -66,7 +76,7 @@ def make_planner(trained, config=None):
             f'planner.dense_stride {config.planner.dense_stride} is not a stride {trained.workdir} was trained on '
             f'{list(strides)}; pass --set planner.dense_stride=K with one of them'
         )
-    pm = planner_model(trained)
+    pm = planner_model(trained, config)
     return Planner(
         params=trained.params,
         critic_params=trained.critic_params,
@@ -76,5 +86,5 @@ def make_planner(trained, config=None):
         routing_config=config.routing,
         strides=strides,
         sigma=float(trained.config.model.prior_sigma),
-        inverse_params=trained.inverse_params,
+        inverse_params=trained.inverse_params if pm.inverse_net is not None else None,
     )

@@ -9,7 +9,7 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
-from mcplanner import hardware, run_folder, sharding
+from mcplanner import configs, hardware, run_folder, sharding
 from mcplanner.data import files, jumps
 from mcplanner.data.sampler import GoalSampler, WindowSampler
 from mcplanner.errors import UserError
@@ -79,6 +79,18 @@ def _critic_only(config, dataset, workdir, data, show_progress, mesh):
     return summary
 
 
+def _inverse_only(config, dataset, workdir, data, show_progress, mesh):
+    """The inverse model's own phase alone (into RUN/inverse): for a run whose actions are to be executed through it
+    (planner.execute 'inverse') but that was trained without one."""
+    normalizer = data.windows.normalizer
+    summary = train_inverse(
+        config, data.observations, data.actions, data.window_terminals, normalizer, workdir, show_progress, mesh
+    )
+    summary.update(dataset=dataset, config=config.name, hardware=hardware.describe())
+    write_json(os.path.join(workdir, f'inverse_summary_{summary["inverse_steps"]}.json'), summary)
+    return summary
+
+
 def _start(config, dataset, workdir, data, mngr, resume):
     """(preconditioning stats, resuming?) of a new run, or of the checkpointed run that --resume continues."""
     if resume and mngr.latest_step() is not None:  # the saved run's stats define its model
@@ -130,10 +142,12 @@ def train(
     tensorboard=False,
     critic_only=False,
     devices=0,
+    inverse_only=False,
 ):
     """Trains MCPlanner (and its critic) on `dataset`; returns a summary dict. `stop_after` ends the run early
     after that many steps in this call (used to test resuming). `critic_only` runs the critic's own phase alone
-    (into RUN/critic; for a run trained without one). `devices`: how many devices share each batch (mcplanner/
+    (into RUN/critic; for a run trained without one); `inverse_only` the inverse-dynamics model's (RUN/inverse).
+    `devices`: how many devices share each batch (mcplanner/
     sharding.py; 0: all)."""
     os.makedirs(workdir, exist_ok=True)
     mesh = sharding.make_mesh(devices)
@@ -141,6 +155,8 @@ def train(
     data = load_data(config, dataset, dataset_dir)
     if critic_only:
         return _critic_only(config, dataset, workdir, data, show_progress, mesh)
+    if inverse_only:
+        return _inverse_only(config, dataset, workdir, data, show_progress, mesh)
     mngr = checkpoint.manager(run_folder.path(workdir, run_folder.CHECKPOINTS), keep=config.train.keep_checkpoints)
     stats, resuming = _start(config, dataset, workdir, data, mngr, resume)
     start_step = int(mngr.latest_step()) if resuming else 0
@@ -154,7 +170,7 @@ def train(
         phase_summary = train_critic(
             config, data.observations, data.terminals, normalizer, workdir, show_progress, mesh
         )
-    if config.model.state_only:
+    if configs.executes_inverse(config):
         phase_summary.update(
             train_inverse(
                 config,
