@@ -38,12 +38,13 @@ def add_parser(sub):
     p.add_argument('--dataset-dir', default=None)
     p.add_argument('--resume', action='store_true', help='continue from the last checkpoint in --workdir')
     p.add_argument('--tensorboard', action='store_true', help='also write TensorBoard logs (needs tensorboardX)')
-    p.add_argument(
+    only = p.add_mutually_exclusive_group()
+    only.add_argument(
         '--critic-only',
         action='store_true',
         help='train only the critic (its own phase, into WORKDIR/critic), e.g. for a run trained without one',
     )
-    p.add_argument(
+    only.add_argument(
         '--inverse-only',
         action='store_true',
         help='train only the inverse-dynamics model (its own phase, into WORKDIR/inverse), e.g. to execute a '
