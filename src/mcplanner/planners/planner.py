@@ -10,6 +10,7 @@ import dataclasses
 import flax
 
 from mcplanner import configs
+from mcplanner.errors import UserError
 from mcplanner.planners import routing as routing_lib
 
 
@@ -46,8 +47,6 @@ def planner_model(trained, config=None):
     config = config or trained.config
     executes = configs.executes_inverse(config)
     if executes and trained.inverse_net is None:
-        from mcplanner.errors import UserError
-
         raise UserError(
             f'planner.execute is inverse but {trained.workdir} has no inverse-dynamics model (RUN/inverse); train '
             f'one with `mcplanner train {trained.dataset} --workdir {trained.workdir} --inverse-only`'
@@ -70,8 +69,6 @@ def make_planner(trained, config=None):
     config = config or trained.config
     strides = tuple(int(k) for k in trained.strides)
     if config.planner.dense_stride not in strides:
-        from mcplanner.errors import UserError
-
         raise UserError(
             f'planner.dense_stride {config.planner.dense_stride} is not a stride {trained.workdir} was trained on '
             f'{list(strides)}; pass --set planner.dense_stride=K with one of them'

@@ -69,26 +69,42 @@ def load_data(config, dataset, dataset_dir):
     return TrainingData(obs, act, term, window_term, windows, val, goals, obs.shape[1], act.shape[1])
 
 
+def _critic_phase(config, data, workdir, show_progress, mesh):
+    normalizer = data.windows.normalizer
+    return train_critic(config, data.observations, data.terminals, normalizer, workdir, show_progress, mesh)
+
+
+def _inverse_phase(config, data, workdir, show_progress, mesh):
+    return train_inverse(
+        config,
+        data.observations,
+        data.actions,
+        data.window_terminals,
+        data.windows.normalizer,
+        workdir,
+        show_progress,
+        mesh,
+    )
+
+
+def _phase_only(name, summary, config, dataset, workdir):
+    """A phase trained alone (`--critic-only`, `--inverse-only`): its summary, with provenance, as
+    RUN/<name>_summary_<steps>.json (which report.train_minutes adds to the run's minutes)."""
+    summary.update(dataset=dataset, config=config.name, hardware=hardware.describe())
+    write_json(os.path.join(workdir, f'{name}_summary_{summary[f"{name}_steps"]}.json'), summary)
+    return summary
+
+
 def _critic_only(config, dataset, workdir, data, show_progress, mesh):
     if not config.critic.enabled or critic_alongside(config):
         raise UserError('--critic-only needs critic.enabled true and critic.steps > 0 (e.g. --set critic.steps=20000)')
-    normalizer = data.windows.normalizer
-    summary = train_critic(config, data.observations, data.terminals, normalizer, workdir, show_progress, mesh)
-    summary.update(dataset=dataset, config=config.name, hardware=hardware.describe())
-    write_json(os.path.join(workdir, f'critic_summary_{summary["critic_steps"]}.json'), summary)
-    return summary
+    return _phase_only('critic', _critic_phase(config, data, workdir, show_progress, mesh), config, dataset, workdir)
 
 
 def _inverse_only(config, dataset, workdir, data, show_progress, mesh):
-    """The inverse model's own phase alone (into RUN/inverse): for a run whose actions are to be executed through it
-    (planner.execute 'inverse') but that was trained without one."""
-    normalizer = data.windows.normalizer
-    summary = train_inverse(
-        config, data.observations, data.actions, data.window_terminals, normalizer, workdir, show_progress, mesh
-    )
-    summary.update(dataset=dataset, config=config.name, hardware=hardware.describe())
-    write_json(os.path.join(workdir, f'inverse_summary_{summary["inverse_steps"]}.json'), summary)
-    return summary
+    """For a run whose actions are to be executed through an inverse model (planner.execute 'inverse') but that
+    was trained without one."""
+    return _phase_only('inverse', _inverse_phase(config, data, workdir, show_progress, mesh), config, dataset, workdir)
 
 
 def _start(config, dataset, workdir, data, mngr, resume):
@@ -165,23 +181,9 @@ def train(
         return done
     phase_summary = {}
     if config.critic.enabled and not critic_alongside(config):
-        normalizer = data.windows.normalizer
-        phase_summary = train_critic(
-            config, data.observations, data.terminals, normalizer, workdir, show_progress, mesh
-        )
+        phase_summary = _critic_phase(config, data, workdir, show_progress, mesh)
     if configs.executes_inverse(config):
-        phase_summary.update(
-            train_inverse(
-                config,
-                data.observations,
-                data.actions,
-                data.window_terminals,
-                data.windows.normalizer,
-                workdir,
-                show_progress,
-                mesh,
-            )
-        )
+        phase_summary.update(_inverse_phase(config, data, workdir, show_progress, mesh))
     gctm = make_gctm(config.model, data.obs_dim, data.obs_dim + data.act_dim, stats)
     state, tx = init_state(config, gctm, data.obs_dim, data.act_dim)
     if resuming:
