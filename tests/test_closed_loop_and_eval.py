@@ -221,6 +221,7 @@ def test_eval_smoke_with_the_routing_layer(tiny_run, tmp_path, data_dir):
         'draw': 'cover',
         'reach': 12,
         'edge': 4,
+        'hop_pool': 128,
         'calibrate_steps': True,
         'avoid_jumps': True,
         'jump_margin': 0.5,

@@ -249,3 +249,30 @@ def test_the_waypoint_graph_is_built_once_per_setting_and_critic(tiny_run, monke
     monkeypatch.undo()
     routing_lib.build(trained, pm, configs.RoutingConfig(waypoints=32, edge=3, reach=12))
     assert len(glob.glob(os.path.join(tiny_run, 'routing', 'graph_*.npz'))) == len(files) + 1  # a new setting
+
+
+def test_nearest_waypoints_are_the_euclidean_nearest_in_the_whole_state():
+    points = jnp.asarray([[0.0, 0.0, 0.0], [1.0, 0.0, 5.0], [2.0, 0.0, 0.0], [0.0, 3.0, 0.0]])
+    obs = jnp.asarray([[1.9, 0.0, 0.0], [0.9, 0.0, 4.0]])
+    # Dimension 2 counts too: [1, 0, 5] is the second state's nearest.
+    np.testing.assert_array_equal(choice.nearest(obs, points, 2), [[2, 0], [1, 0]])
+
+
+def test_a_hop_pool_that_holds_the_first_hops_chooses_as_the_whole_graph_does():
+    # A 8 x 8 grid of waypoints 1 unit (10 steps) apart, hops of one cell. The critic is 10x the Euclidean
+    # distance, so a state's 16 nearest waypoints hold every one within a hop: the pool changes no choice.
+    grid = np.stack(np.meshgrid(np.arange(8.0), np.arange(8.0)), -1).reshape(-1, 2)
+    points = jnp.asarray(grid)
+    paths = waypoint_graph.graph_distances(PM, None, points, edge=10.5)
+    rng = np.random.default_rng(0)
+    obs, goal = jnp.asarray(rng.uniform(0, 7, (32, 2))), jnp.asarray(rng.uniform(0, 7, (32, 2)))
+    to_goal = waypoint_graph.distance_to_goals(PM, None, points, paths, goal, edge=10.5)
+    routing = Routing(waypoints=points, graph=paths)
+    whole = choice.choose(PM, None, obs, goal, routing, 25.0, 10.5, to_goal=to_goal, hop_pool=0)
+    for pool in (16, 64, 1000):  # 64 and above: every waypoint, the same computation
+        pooled = choice.choose(PM, None, obs, goal, routing, 25.0, 10.5, to_goal=to_goal, hop_pool=pool)
+        for a, b in zip(whole, pooled, strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-6)
+    # A pool of 1: the first hop can only be the nearest waypoint, and some routes then differ.
+    one = choice.choose(PM, None, obs, goal, routing, 25.0, 10.5, to_goal=to_goal, hop_pool=1)
+    assert not np.allclose(one.route, whole.route)

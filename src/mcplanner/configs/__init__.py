@@ -156,6 +156,7 @@ class RoutingConfig:
     draw: Draw = Draw.RANDOM  # how the W states are drawn (planners/routing/nodes.py)
     reach: int = 0  # steps beyond which the coarse level goes to a waypoint (0: the largest stride's span)
     edge: int = 0  # > 0: distances to the goal along a graph of waypoints joined within this many steps
+    hop_pool: int = 128  # with the graph: a state's first hop is sought among its nearest waypoints (0: all W)
     calibrate_steps: bool = False  # critic steps -> real steps (routing/step_scale.py); edge and reach in real steps
     avoid_jumps: bool = False  # stay out of the data's teleporters whose exits vary (routing/hazards.py)
     jump_margin: float = 0.5  # position units kept clear around such a teleporter's disc (maze cells are 4 wide)

@@ -66,8 +66,10 @@ def coarse_target(planner, obs, goal, to_goal):
     if r.waypoints is None or planner.model.critic_net is None:
         distance = estimated_distance(planner, obs, goal)
         return goal, distance, distance, jnp.ones(obs.shape[0], bool)
-    edge = float(planner.routing_config.edge)
-    choice = target_lib.choose(planner.model, planner.critic_params, obs, goal, r, reach_of(planner), edge, to_goal)
+    rc = planner.routing_config
+    choice = target_lib.choose(
+        planner.model, planner.critic_params, obs, goal, r, reach_of(planner), float(rc.edge), to_goal, rc.hop_pool
+    )
     return choice.target, choice.distance, choice.route, choice.route < target_lib.NO_ROUTE
 
 

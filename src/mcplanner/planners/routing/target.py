@@ -36,7 +36,27 @@ def pair_steps(pm, critic_params, a, b, knots=None):
     return steps.reshape(n, m)
 
 
-def choose(pm, critic_params, obs, goal, routing, reach, edge, to_goal=None):
+def nearest(obs, waypoints, count):
+    """[B, count] indices of the waypoints nearest each state, by Euclidean distance in the normalized state
+    (all dimensions: no coordinate is read as a position)."""
+    d2 = jnp.sum(waypoints**2, -1)[None, :] - 2.0 * obs @ waypoints.T
+    return jax.lax.top_k(-d2, count)[1]
+
+
+def near_steps(pm, critic_params, obs, waypoints, knots, hop_pool):
+    """(steps [B, M], indices [B, M] or None) from each state to its `hop_pool` nearest waypoints (M = hop_pool),
+    or to all of them (M = W, indices None) where hop_pool is 0 (or less) or covers every waypoint."""
+    w = waypoints.shape[0]
+    if hop_pool <= 0 or hop_pool >= w:
+        return pair_steps(pm, critic_params, obs, waypoints, knots), None
+    pool = nearest(obs, waypoints, hop_pool)
+    b, m = pool.shape
+    near = waypoints[pool].reshape(b * m, -1)
+    steps = step_scale.critic_steps(pm, critic_params, jnp.repeat(obs, m, axis=0), near, knots)
+    return steps.reshape(b, m), pool
+
+
+def choose(pm, critic_params, obs, goal, routing, reach, edge, to_goal=None, hop_pool=0):
     """obs, goal [B, obs] (normalized), `routing` (routing.Routing with waypoints [W, obs]) -> Choice (target,
     its steps, the goal's steps). The goal itself where it is within `reach` steps, else the reachable waypoint
     nearest the goal. With the waypoint graph (routing/graph.py: `to_goal` [B, W] each waypoint's path length to
@@ -45,17 +65,24 @@ def choose(pm, critic_params, obs, goal, routing, reach, edge, to_goal=None):
     trusted only within `edge` steps. So a waypoint behind a wall is neither "reachable" nor "near the goal".
     routing.knots: every critic estimate in real steps (routing/step_scale.py), and so are `reach` and `edge`.
     routing.sight (routing/sight.py): the target must be in sight through the data's support; a goal out of
-    sight goes through the best waypoint in sight, where one of the SIGHT_CANDIDATES best reachable ones is."""
+    sight goes through the best waypoint in sight, where one of the SIGHT_CANDIDATES best reachable ones is.
+    `hop_pool` (routing.hop_pool) > 0, with the graph: the critic scores only the state's hop_pool nearest
+    waypoints in the normalized state (`nearest`), the candidates for its first hop (one within `edge` steps is
+    among the nearest); 0: all W, whose B x W critic calls are nearly all of a routed decision's cost."""
     waypoints, graph, knots, sight = routing.waypoints, routing.graph, routing.knots, routing.sight
     b, w = obs.shape[0], waypoints.shape[0]
 
     d_goal = step_scale.critic_steps(pm, critic_params, obs, goal, knots)  # [B]
-    d_sw = pair_steps(pm, critic_params, obs, waypoints, knots)  # [B, W]
     if to_goal is None:
+        d_sw = pair_steps(pm, critic_params, obs, waypoints, knots)  # [B, W]
         d_wg = pair_steps(pm, critic_params, waypoints, goal, knots).T
     else:
         d_wg = to_goal
-        neg, first = jax.lax.top_k(-jnp.where(d_sw <= edge, d_sw, jnp.inf), min(FIRST_HOPS, w))  # [B, k]
+        near, pool = near_steps(pm, critic_params, obs, waypoints, knots, hop_pool)
+        neg, first = jax.lax.top_k(-jnp.where(near <= edge, near, jnp.inf), min(FIRST_HOPS, near.shape[1]))
+        first = first if pool is None else jnp.take_along_axis(pool, first, axis=1)  # [B, k] waypoint indices
+        # Without a first hop, the critic's direct estimate (to the pool's waypoints; the rest out of reach).
+        d_sw = near if pool is None else jnp.full((b, w), jnp.inf).at[jnp.arange(b)[:, None], pool].set(near)
         if sight is not None:  # a first hop out of sight is no hop
             neg = jnp.where(sight_lib.in_sight(sight, obs[:, None], waypoints[first]), neg, -jnp.inf)
         along = jnp.min(-neg[:, :, None] + graph[first], axis=1)  # [B, W] state -> first hop -> waypoint
