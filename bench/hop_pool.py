@@ -36,7 +36,7 @@ def queries(trained, count, seed):
     """(obs, goal) [count, obs] normalized: random training states, each with a state of another episode."""
     train, _ = files.load_pair(trained.dataset, trained.dataset_dir)
     obs = np.asarray(train['observations'], np.float32)
-    episode = np.cumsum(np.concatenate([[0], train['terminals'][:-1]]))
+    episode = files.episode_ids(train['terminals'])
     rng = np.random.default_rng(seed)
     a = rng.integers(0, len(obs), count)
     b = rng.integers(0, len(obs), count)

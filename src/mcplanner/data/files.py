@@ -69,6 +69,11 @@ def load_pair(name, directory=None):
     return load_file(train_path, name), load_file(val_path, name)
 
 
+def episode_ids(terminals):
+    """[N] int: the episode each row belongs to (0, 1, ...), a new one after every terminal step."""
+    return np.concatenate([[0], np.cumsum(np.asarray(terminals, bool)[:-1])])
+
+
 def episode_bounds(terminals):
     """(starts, ends) index arrays of each episode; `ends` is inclusive (the terminal step)."""
     ends = np.flatnonzero(np.asarray(terminals, dtype=bool))

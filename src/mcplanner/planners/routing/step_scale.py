@@ -11,6 +11,7 @@ to one, below the first it gives k_1. Then routing.edge and routing.reach are in
 import jax.numpy as jnp
 import numpy as np
 
+from mcplanner.data import files
 from mcplanner.errors import UserError
 from mcplanner.networks.critic import steps_to_goal
 
@@ -21,7 +22,7 @@ PER_OFFSET = 512
 def draw_pairs(observations, terminals, offsets=OFFSETS, per_offset=PER_OFFSET, seed=0):
     """(a [P, obs], b [P, obs], k [P]): b is k steps after a in the same episode (raw units)."""
     obs = np.asarray(observations, np.float32)
-    episode = np.concatenate([[0], np.cumsum(np.asarray(terminals, bool)[:-1])])  # episode id of every row
+    episode = files.episode_ids(terminals)
     rng = np.random.default_rng(seed)
     a, b, k = [], [], []
     for off in offsets:
