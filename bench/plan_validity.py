@@ -6,7 +6,9 @@ Queries are (start, goal, stride) of windows drawn from the validation split, so
 each stride it compares the data itself, the straight-line prior, the one-step GCTM map G(x1, 1, 0), the
 two-step chain G(G(x1, 1, 0.2), 0.2, 0) that plans use, and a 20-step Euler integration of the FM denoiser;
 beside it, each one's mean action norm (raw units; the data's is its per-keyframe mean action): a model that
-averages over paths it cannot tell apart plans shorter actions than the data's.
+averages over paths it cannot tell apart plans shorter actions than the data's. At stride 1 also the norm of the
+mean of the first REPLAN actions (what one decision's executed actions move the agent, per step, open loop): below
+the mean norm where the actions zig-zag, as the data's noisy expert does.
 """
 
 import sys
@@ -23,6 +25,8 @@ from mcplanner.training.components import load_trained
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
 from common import run_parser, validation_queries, validation_windows  # noqa: E402
+
+REPLAN = 8  # the planner's default replanning interval (planner.replan_every)
 
 
 def main():
@@ -53,12 +57,15 @@ def main():
         for name, v in plans.items():
             xy = norm.denorm_obs(np.asarray(v)[..., : tm.obs_dim])
             walls = geo.in_wall(xy)
-            acts = b.actions if name == 'data' else np.asarray(v)[..., tm.obs_dim :]
+            acts = norm.denorm_act(np.asarray(b.actions if name == 'data' else np.asarray(v)[..., tm.obs_dim :]))
             rows[stride][name] = {
                 'keyframes_in_walls': float(walls.mean()),
                 'plans_touching_walls': float(walls.any(1).mean()),
-                'mean_action_norm': float(np.linalg.norm(norm.denorm_act(np.asarray(acts)), axis=-1).mean()),
+                'mean_action_norm': float(np.linalg.norm(acts, axis=-1).mean()),
             }
+            if stride == 1:
+                net = np.linalg.norm(acts[:, :REPLAN].mean(1), axis=-1).mean()
+                rows[stride][name][f'net_action_norm_first_{REPLAN}'] = float(net)
         print(
             f'stride {stride:2d}: '
             + '  '.join(
@@ -68,6 +75,12 @@ def main():
             )
         )
     print('(keyframes in walls / plans touching a wall, mean action norm)')
+    if 1 in rows:
+        key = f'net_action_norm_first_{REPLAN}'
+        print(
+            f'stride 1, norm of the mean of the first {REPLAN} actions: '
+            + '  '.join(f'{k} {r[key]:.2f}' for k, r in rows[1].items())
+        )
     out = {
         'checkpoint': args.checkpoint,
         'step': tm.step,

@@ -345,3 +345,33 @@ def test_report_collects_the_newest_eval_per_dataset_and_names_a_corrupt_file(tm
     vanished = [str(tmp_path / 'runs' / 'gone' / 'results.json'), str(tmp_path / 'runs' / 'new' / 'results.json')]
     monkeypatch.setattr(report_cmd.glob, 'glob', lambda *a, **k: vanished)
     assert [r['overall_success_mean'] for r in report_cmd.collect(str(tmp_path / 'runs'))] == [90.0]
+
+
+def planners_file(path, planners, runs=('runs/a',), eval_seed=1):
+    rows = {
+        name: {'overall_success_mean': s, 'overall_success_std': sd, 'mean_length': length}
+        for name, (s, sd, length) in planners.items()
+    }
+    out = {'dataset': 'pointmaze-giant-navigate-v0', 'eval_seed': eval_seed, 'episodes_per_task': 20}
+    with open(path, 'w') as f:
+        json.dump(out | {'seeds': list(range(len(runs))), 'checkpoints': list(runs), 'planners': rows}, f)
+    return str(path)
+
+
+def test_report_tabulates_planner_files_of_one_dataset_side_by_side(tmp_path, capsys):
+    from mcplanner.cli.main import main
+
+    a = planners_file(tmp_path / 'a.json', {'routed': (56.0, 0.0, 864.0), 'model_out': (90.0, 0.0, 432.0)})
+    b = planners_file(tmp_path / 'b.json', {'routed_inverse': (85.5, 1.5, 540.0), 'as_published': (0, 0, 1000)})
+    assert main(['report', '--planners', a, b, '--results-dir', str(tmp_path / 'docs')]) == 0
+    row = (
+        '| pointmaze-giant-navigate | 1 | 1 x 20 | 0.0 ±0.0 (1000) | 56.0 ±0.0 (864) | 85.5 ±1.5 (540) '
+        '| 90.0 ±0.0 (432) | routed 2.00x, routed_inverse 1.25x |'
+    )
+    assert row in capsys.readouterr().out
+    assert row in (tmp_path / 'docs' / 'planners_table.md').read_text()
+    other = planners_file(tmp_path / 'c.json', {'routed': (50.0, 0.0, 900.0)}, eval_seed=0)
+    assert main(['report', '--planners', a, other]) == 2
+    assert 'measured on different episodes or seeds' in capsys.readouterr().err
+    assert main(['report', '--planners', str(tmp_path / 'missing.json')]) == 2
+    assert 'no such file' in capsys.readouterr().err

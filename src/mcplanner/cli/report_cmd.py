@@ -4,7 +4,7 @@ import glob
 import os
 
 from mcplanner.errors import UserError
-from mcplanner.evaluation.tables import methods_table, results_table
+from mcplanner.evaluation.tables import methods_table, planners_table, results_table
 from mcplanner.storage import read_json, write_json, write_text
 
 KEYS = (
@@ -35,12 +35,16 @@ def add_parser(sub):
         description='Find results.json files under --runs, print the Table-1-style summary, and with '
         '--results-dir write eval_<dataset>.json (one per dataset: the newest) plus table.md there. '
         'With --merge A/results.json B/results.json --out DIR, join evaluations of different training seeds '
-        '(separate `mcplanner eval` calls under the same protocol and planner) into one multi-seed results.json.',
+        '(separate `mcplanner eval` calls under the same protocol and planner) into one multi-seed results.json. '
+        'With --planners FILE..., the table of bench/planners.py JSONs (as published, routed, model out).',
     )
     p.add_argument('--runs', default='runs', help='folder to search for */results.json')
     p.add_argument('--results-dir', default=None, help='e.g. docs/results')
     p.add_argument('--merge', nargs='+', default=None, metavar='RESULTS_JSON', help='results.json files to merge')
     p.add_argument('--out', default=None, help='with --merge: folder for the merged results.json, table.md, plots/')
+    p.add_argument(
+        '--planners', nargs='+', default=None, metavar='PLANNERS_JSON', help='bench/planners.py JSONs to tabulate'
+    )
     p.set_defaults(func=run)
 
 
@@ -70,6 +74,8 @@ def result_file(row):
 def run(args):
     if args.merge:
         return merge(args)
+    if args.planners:
+        return planners(args)
     rows = collect(args.runs)
     if not rows:
         print(f'no results.json under {args.runs}; run `mcplanner eval` first')
@@ -97,4 +103,22 @@ def merge(args):
     s = merge_results(args.merge, args.out, command_line())
     print(results_table([s]))
     print(f'merged seeds {s["seeds"]} -> {args.out}/results.json')
+    return 0
+
+
+def planners(args):
+    """The three-planner table of bench/planners.py JSONs; with --results-dir also planners_table.md there."""
+    files = [read_json(f) for f in args.planners]
+    missing = [f for f, r in zip(args.planners, files, strict=True) if r is None]
+    if missing:
+        raise UserError(f'--planners: no such file {missing[0]}; write it with bench/planners.py --out')
+    try:
+        table = planners_table(files)
+    except ValueError as e:
+        raise UserError(f'--planners: {e}') from e
+    except (KeyError, TypeError) as e:
+        raise UserError(f'--planners: a file lacks {e}; give the JSONs that bench/planners.py --out writes') from e
+    print(table)
+    if args.results_dir:
+        write_text(os.path.join(args.results_dir, 'planners_table.md'), table)
     return 0

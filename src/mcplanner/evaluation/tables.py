@@ -36,3 +36,52 @@ def methods_table(rows):
             row.append('-' if r is None else f'{r["overall_success_mean"]:.0f} ±{r["overall_success_std"]:.0f}')
         lines.append(f'| {dataset} | ' + ' | '.join(row) + ' |')
     return '\n'.join(lines) + '\n'
+
+
+# bench/planners.py's rows, in the order the table shows them, with their column headings.
+PLANNER_COLUMNS = {
+    'as_published': 'as published (Alg. 2 alone)',
+    'routed': 'MCPlanner + routing',
+    'routed_inverse': 'routed, states tracked (inverse model)',
+    'as_published_inverse': 'Alg. 2, states tracked (inverse model)',
+    'model_out': 'routing, model out (line)',
+}
+
+
+def planners_table(files):
+    """files: bench/planners.py JSONs (several may hold different planners of one dataset, measured on the same
+    runs and episodes). One row per dataset, one column per planner: success ±std over training seeds and the
+    mean episode in steps; last, each routed row's mean episode as a multiple of the model-out row's."""
+    cells, rows = {}, {}
+    for f in files:
+        key = (f['eval_seed'], f['episodes_per_task'], tuple(f['seeds']), tuple(f['checkpoints']))
+        if rows.setdefault(f['dataset'], key) != key:
+            raise ValueError(
+                f'{f["dataset"]}: planner files measured on different episodes or seeds ({rows[f["dataset"]]} and'
+                f' {key} as (eval seed, episodes per task, training seeds, runs)); give one set per dataset'
+            )
+        for name, p in f['planners'].items():
+            cells[(f['dataset'], name)] = p
+    shown = [p for p in PLANNER_COLUMNS if any(name == p for _, name in cells)]
+    head = ['dataset', 'eval seed', 'seeds x episodes per task', *(PLANNER_COLUMNS[p] for p in shown)]
+    lines = ['| ' + ' | '.join(head) + ' | length / model out |', '|---' * (len(head) + 1) + '|']
+    for dataset, (seed, episodes, seeds, _) in sorted(rows.items()):
+        row = [dataset.removesuffix('-v0'), str(seed), f'{len(seeds)} x {episodes}']
+        row += [_planner_cell(cells.get((dataset, p))) for p in shown]
+        row.append(_length_ratios(cells, dataset))
+        lines.append('| ' + ' | '.join(row) + ' |')
+    return '\n'.join(lines) + '\n\nCells: success % ±std over training seeds (mean episode in steps).\n'
+
+
+def _planner_cell(c):
+    if c is None:
+        return '-'
+    return f'{c["overall_success_mean"]:.1f} ±{c["overall_success_std"]:.1f} ({c["mean_length"]:.0f})'
+
+
+def _length_ratios(cells, dataset):
+    line = cells.get((dataset, 'model_out'))
+    routed = [(p, cells.get((dataset, p))) for p in ('routed', 'routed_inverse')]
+    if line is None or not any(c for _, c in routed):
+        return '-'
+    return ', '.join(f'{p} {c["mean_length"] / line["mean_length"]:.2f}x' for p, c in routed if c is not None)
