@@ -122,13 +122,13 @@ def validation_queries(trained, windows, stride, q):
     return b, x1, condition(s, g, jnp.full(q, stride))
 
 
-def run_parser(doc, overrides=False, many=False):
+def run_parser(doc, overrides=False, many=False, checkpoint_required=True):
     """The arguments every bench on trained runs shares: --checkpoint RUN (several with `many`: one per training
     seed), --out JSON (and --set overrides)."""
     import argparse
 
     p = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument('--checkpoint', required=True, metavar='RUN', nargs='+' if many else None)
+    p.add_argument('--checkpoint', required=checkpoint_required, metavar='RUN', nargs='+' if many else None)
     p.add_argument('--out', default=None, help='JSON path')
     if overrides:
         p.add_argument('--set', action='append', default=[], metavar='SECTION.KEY=VALUE', help='planner.*, routing.*')

@@ -9,9 +9,13 @@ share of the routed planner's success on a PointMaze dataset:
                   the same decisions as as_published / routed, each step executing the run's inverse-dynamics
                   model toward the dense plan's next state (planner.execute 'inverse'; the run needs RUN/inverse:
                   `mcplanner train NAME --workdir RUN --inverse-only`): the model's states without its actions
+    routed_inverse_ahead8
+                  routed_inverse aiming at the plan's state 8 steps ahead (planner.track_ahead 8, chosen on
+                  giant-navigate's evaluation seed 0 among 1, 4 and 8: the same successes, 12% shorter episodes)
 
     python bench/planners.py --checkpoint RUN [RUN ...] --eval-seed 1 [--episodes 50]
         --out docs/results/planners_pointmaze-medium-navigate-v0.json
+    python bench/planners.py --merge A.json B.json --out F.json   (files of other training seeds, same episodes)
 
 Writes per planner: per-task success, overall mean +- std over the runs (training seeds), mean episode length.
 """
@@ -23,7 +27,7 @@ import numpy as np
 
 from mcplanner import configs, hardware
 from mcplanner.evaluation.protocol import evaluate
-from mcplanner.storage import write_json
+from mcplanner.storage import read_json, write_json
 from mcplanner.training.components import load_trained
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
@@ -37,6 +41,7 @@ PLANNERS = {  # name -> (named config whose planning it uses, or None for the ru
     'model_out': (None, 'line', None),
     'as_published_inverse': ('paper', 'model', INVERSE),
     'routed_inverse': (None, 'model', INVERSE),
+    'routed_inverse_ahead8': (None, 'model', INVERSE | {'planner.track_ahead': 8}),
 }
 DEFAULT_PLANNERS = ('as_published', 'routed', 'model_out')
 
@@ -57,12 +62,64 @@ def one_planner(runs, named, controller, overrides, episodes, seed):
     }
 
 
+def merge(paths):
+    """bench/planners.py JSONs on the same dataset and episodes (other training seeds, or other planners of the
+    same runs) -> one, each planner over the seeds that ran it (its own `seeds`)."""
+    files = [read_json(f) for f in paths]
+    keys = {(f['dataset'], f['eval_seed'], f['episodes_per_task']) for f in files}
+    if len(keys) > 1:
+        raise SystemExit(f'--merge: the files differ in (dataset, eval seed, episodes per task): {sorted(keys)}')
+    rows = {}
+    for name in dict.fromkeys(n for f in files for n in f['planners']):
+        parts = [(f['seeds'], f['planners'][name]) for f in files if name in f['planners']]
+        seeds = [x for s, _ in parts for x in s]
+        if len(set(seeds)) < len(seeds):
+            raise SystemExit(f'--merge: planner {name} has training seed(s) twice among {seeds}')
+        rows[name] = _merged_planner(parts) | {'seeds': seeds}
+    runs = dict.fromkeys((s, c) for f in files for s, c in zip(f['seeds'], f['checkpoints'], strict=True))
+    return {
+        **{k: files[0][k] for k in ('dataset', 'eval_seed', 'episodes_per_task')},
+        'seeds': [s for s, _ in runs],
+        'checkpoints': [c for _, c in runs],
+        'planners': rows,
+        'merged_from': {path: f['command'] for path, f in zip(paths, files, strict=True)},
+        **hardware.provenance(),
+    }
+
+
+def _merged_planner(parts):
+    """parts: (seeds, planner row) per file -> the row over all their seeds (means weighted by seed counts)."""
+    n = np.array([len(s) for s, _ in parts], float)
+    rows = [p for _, p in parts]
+    weighted = lambda values: float(np.dot(n, values) / n.sum())  # noqa: E731
+    per_seed = [x for p in rows for x in p['per_seed']]
+    tasks = rows[0]['per_task_success']
+    return {
+        **{k: v for k, v in rows[0].items() if k in ('named_config', 'controller', 'overrides')},
+        'per_task_success': {t: weighted([p['per_task_success'][t] for p in rows]) for t in tasks},
+        'overall_success_mean': float(np.mean(per_seed)),
+        'overall_success_std': float(np.std(per_seed)),
+        'per_seed': per_seed,
+        'mean_length': weighted([p['mean_length'] for p in rows]),
+        'coarse_used_fraction': weighted([p['coarse_used_fraction'] for p in rows]),
+        'eval_minutes': [m for p in rows for m in p['eval_minutes']],
+    }
+
+
 def main():
-    p = run_parser(__doc__, many=True)
+    p = run_parser(__doc__, many=True, checkpoint_required=False)
     p.add_argument('--eval-seed', type=int, default=1, help='default 1: a seed no setting was tuned on')
     p.add_argument('--episodes', type=int, default=50, help='per task (OGBench: 50)')
     p.add_argument('--planners', nargs='+', default=list(DEFAULT_PLANNERS), choices=list(PLANNERS))
+    p.add_argument('--merge', nargs='+', default=None, metavar='JSON', help='join files of other seeds into --out')
     args = p.parse_args()
+    if args.merge:
+        if not args.out:
+            raise SystemExit('--merge needs --out F.json')
+        write_json(args.out, merge(args.merge))
+        return
+    if not args.checkpoint:
+        raise SystemExit('--checkpoint RUN [RUN ...] is required (or --merge A.json B.json --out F.json)')
     t0 = time.time()
     runs = [load_trained(d) for d in args.checkpoint]
     if not runs[0].dataset.startswith('pointmaze'):

@@ -6,6 +6,8 @@
 #
 # Env: EVAL_SEED (default 0), EPISODES (per task, default 50), RUNS (default runs). Every step resumes: the data is
 # kept if present, a training with checkpoints continues with --resume, and a finished evaluation is kept.
+# PLANNERS=1 (PointMaze) adds the model's-share table: each run's inverse-dynamics model, then bench/planners.py on
+# all seeds at PLANNERS_EVAL_SEED (default 1, a seed no setting was tuned on) -> RUNS/evals/DATASET/planners.json.
 set -euo pipefail
 if [ $# -lt 1 ]; then
   echo "usage: scripts/reproduce.sh DATASET [SEED ...]   (see mcplanner data list)" >&2
@@ -38,4 +40,20 @@ if [ ${#results[@]} -gt 1 ]; then
   echo "row: $out/merged/results.json"
 else
   echo "row: ${results[0]}"
+fi
+if [ "${PLANNERS:-0}" = 1 ]; then
+  checkpoints=()
+  for s in $seeds; do
+    work=$runs/$name/cpu-seed$s
+    if [ ! -d "$work/inverse" ]; then
+      mcplanner train "$name" --config cpu --workdir "$work" --inverse-only --no-progress
+    fi
+    checkpoints+=("$work")
+  done
+  table=$runs/evals/$name/planners.json
+  if [ ! -f "$table" ]; then
+    python "$(dirname "$0")/../bench/planners.py" --checkpoint "${checkpoints[@]}" --eval-seed "${PLANNERS_EVAL_SEED:-1}" \
+      --episodes "$episodes" --planners as_published routed routed_inverse_ahead8 model_out --out "$table"
+  fi
+  mcplanner report --planners "$table"
 fi

@@ -116,6 +116,19 @@ def test_step_targets_point_at_the_next_keyframe():
     assert [step_targets(k, 1, 8) for k in range(3)] == [(1, 1), (2, 1), (3, 1)]
     assert step_targets(7, 1, 8) == step_targets(9, 1, 8) == (7, 1)  # past the window: its last keyframe
     assert [step_targets(k, 16, 32) for k in (0, 7, 16)] == [(1, 16), (1, 9), (2, 16)]
+    # planner.track_ahead: the keyframe at least `ahead` steps on, still the last one past the window's end.
+    assert [step_targets(k, 1, 32, ahead=4) for k in (0, 5, 27, 30)] == [(4, 4), (9, 4), (31, 4), (31, 1)]
+    assert [step_targets(k, 16, 32, ahead=4) for k in (0, 13, 16)] == [(1, 16), (2, 19), (2, 16)]
+
+
+def test_track_ahead_and_replan_every_must_be_positive():
+    from mcplanner import configs
+    from mcplanner.errors import UserError
+
+    assert configs.load('cpu', {'planner.track_ahead': '4'}).planner.track_ahead == 4
+    for key in ('planner.track_ahead', 'planner.replan_every'):
+        with pytest.raises(UserError, match=f'{key} must be at least 1, got 0'):
+            configs.load('cpu', {key: '0'})
 
 
 def test_the_three_methods_defaults_and_cpu_reductions():

@@ -146,6 +146,7 @@ class PlannerConfig:
     guidance: float = 1.0  # with model.goal_input: classifier-free guidance weight w (1: the conditional model alone)
     dense_stride: int = 1  # stride of the executed level (> 1: jumpy plans, executed through inverse dynamics)
     execute: Execute = Execute.ACTIONS  # what the closed loop executes (a state-only model: always INVERSE)
+    track_ahead: int = 1  # with INVERSE: the plan's state this many steps ahead is the inverse model's target
 
 
 @dataclasses.dataclass(frozen=True)
@@ -277,8 +278,14 @@ def apply_overrides(config, overrides):
             valid = [f'{s}.{f.name}' for s, sec in sections.items() for f in dataclasses.fields(sec)]
             raise UserError(f'unknown config key {key!r}. Valid keys: {", ".join(valid)}')
         current = getattr(sections[section], field)
-        sections[section] = dataclasses.replace(sections[section], **{field: _coerce(current, value, key)})
+        value = _coerce(current, value, key)
+        if key in POSITIVE and value < 1:
+            raise UserError(f'{key} must be at least 1, got {value}')
+        sections[section] = dataclasses.replace(sections[section], **{field: value})
     return dataclasses.replace(config, **sections)
+
+
+POSITIVE = ('planner.replan_every', 'planner.track_ahead')  # steps: 0 or less has no meaning
 
 
 def _presets(data, dataset):

@@ -43,6 +43,7 @@ PLANNER_COLUMNS = {
     'as_published': 'as published (Alg. 2 alone)',
     'routed': 'MCPlanner + routing',
     'routed_inverse': 'routed, states tracked (inverse model)',
+    'routed_inverse_ahead8': 'routed, states tracked 8 steps ahead',
     'as_published_inverse': 'Alg. 2, states tracked (inverse model)',
     'model_out': 'routing, model out (line)',
 }
@@ -67,21 +68,25 @@ def planners_table(files):
     lines = ['| ' + ' | '.join(head) + ' | length / model out |', '|---' * (len(head) + 1) + '|']
     for dataset, (seed, episodes, seeds, _) in sorted(rows.items()):
         row = [dataset.removesuffix('-v0'), str(seed), f'{len(seeds)} x {episodes}']
-        row += [_planner_cell(cells.get((dataset, p))) for p in shown]
+        row += [_planner_cell(cells.get((dataset, p)), len(seeds)) for p in shown]
         row.append(_length_ratios(cells, dataset))
         lines.append('| ' + ' | '.join(row) + ' |')
     return '\n'.join(lines) + '\n\nCells: success % ±std over training seeds (mean episode in steps).\n'
 
 
-def _planner_cell(c):
+def _planner_cell(c, row_seeds):
     if c is None:
         return '-'
-    return f'{c["overall_success_mean"]:.1f} ±{c["overall_success_std"]:.1f} ({c["mean_length"]:.0f})'
+    cell = f'{c["overall_success_mean"]:.1f} ±{c["overall_success_std"]:.1f} ({c["mean_length"]:.0f})'
+    fewer = len(c.get('seeds', ())) or row_seeds  # a merged file's planner run on fewer seeds than its row
+    return cell if fewer == row_seeds else f'{cell} [seeds {", ".join(map(str, c["seeds"]))}]'
 
 
 def _length_ratios(cells, dataset):
     line = cells.get((dataset, 'model_out'))
-    routed = [(p, cells.get((dataset, p))) for p in ('routed', 'routed_inverse')]
-    if line is None or not any(c for _, c in routed):
+    routed = [(p, cells.get((dataset, p))) for p in ('routed', 'routed_inverse', 'routed_inverse_ahead8')]
+    # Only over the same training seeds as the line's (a merged file's planners may have run on different ones).
+    routed = [(p, c) for p, c in routed if c is not None and c.get('seeds') == line.get('seeds')] if line else []
+    if not routed:
         return '-'
-    return ', '.join(f'{p} {c["mean_length"] / line["mean_length"]:.2f}x' for p, c in routed if c is not None)
+    return ', '.join(f'{p} {c["mean_length"] / line["mean_length"]:.2f}x' for p, c in routed)

@@ -16,6 +16,10 @@ A state-only baseline (DD, DiffuserLite, DV) executes, at every step, its invers
 observed state toward the dense plan's next keyframe (step_targets): a_t = f(s_t, s_plan, gap), as those methods
 do, with the plan itself made every `replan_every` steps like every method's. Any other run does the same with
 planner.execute 'inverse' (configs.executes_inverse): its planned states are followed and its actions unused.
+planner.track_ahead L > 1 aims at the plan's state L steps ahead instead, with the gap the inverse model was
+trained for (at most inverse.max_gap): an inverse model of one-step gaps then drives the agent as fast as the
+action box allows toward a point further along the plan, which cuts the corners of a plan that zig-zags as the
+data's noisy expert does (docs/DESIGN.md).
 
 controller='line' (PointMaze only, where the action is a velocity) is the control row that measures the model's
 share of the routed planner: the decisions are the same, but each step executes the unit vector from the agent's
@@ -176,10 +180,11 @@ def _decide(planner, batch, to_goal, key, mesh):
         batch.keep_first_plan(live, plan)
 
 
-def step_targets(k, dense_stride, horizon):
-    """(keyframe index, gap in steps) of the dense plan's next keyframe, `k` steps after the decision: the plan's
-    keyframe j lies j * dense_stride steps after it. Past the plan's end, its last keyframe, one step away."""
-    index = min(k // dense_stride + 1, horizon - 1)
+def step_targets(k, dense_stride, horizon, ahead=1):
+    """(keyframe index, gap in steps) of the dense plan's keyframe at least `ahead` steps past step `k` after the
+    decision (ahead 1: the next keyframe): the plan's keyframe j lies j * dense_stride steps after it. Past the
+    plan's end, its last keyframe, one step away."""
+    index = min((k + ahead - 1) // dense_stride + 1, horizon - 1)
     return index, max(index * dense_stride - k, 1)
 
 
@@ -191,7 +196,7 @@ def _inverse_fn(net):
 def _inverse_step_actions(planner, batch, k):
     """[E, act] raw: f(s_t, the plan's next keyframe, its gap) for every env (finished ones are not executed)."""
     pm = planner.model
-    index, gap = step_targets(k, planner.config.dense_stride, pm.horizon)
+    index, gap = step_targets(k, planner.config.dense_stride, pm.horizon, planner.config.track_ahead)
     e = len(batch.envs)
     a = _inverse_fn(pm.inverse_net)(
         planner.inverse_params,

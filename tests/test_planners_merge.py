@@ -1,0 +1,54 @@
+"""bench/planners.py --merge: per-seed planner files of one dataset joined, with exact means over the seeds."""
+
+import json
+import os
+import sys
+
+import pytest
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'bench'))
+from planners import merge  # noqa: E402
+
+
+def planner_row(success, tasks, length):
+    return {
+        'per_seed': [success],
+        'per_task_success': tasks,
+        'mean_length': length,
+        'coarse_used_fraction': 0.0,
+        'eval_minutes': [1.0],
+        'controller': 'model',
+        'overrides': {},
+        'named_config': None,
+    }
+
+
+def write(tmp_path, name, seed, planners, episodes=50):
+    out = {
+        'dataset': 'pointmaze-giant-navigate-v0',
+        'eval_seed': 1,
+        'episodes_per_task': episodes,
+        'seeds': [seed],
+        'checkpoints': [f'runs/cpu-seed{seed}'],
+        'command': f'python bench/planners.py {name}',
+        'planners': planners,
+    }
+    (tmp_path / name).write_text(json.dumps(out))
+    return str(tmp_path / name)
+
+
+def test_merge_averages_over_seeds_and_keeps_each_planner_own_seeds(tmp_path):
+    a = write(tmp_path, 'a.json', 0, {'routed': planner_row(50.0, {'task1': 40.0}, 900.0)})
+    b = write(tmp_path, 'b.json', 1, {'routed': planner_row(70.0, {'task1': 60.0}, 700.0)})
+    c = write(tmp_path, 'c.json', 0, {'model_out': planner_row(80.0, {'task1': 80.0}, 500.0)})
+    m = merge([a, b, c])
+    assert m['seeds'] == [0, 1] and m['checkpoints'] == ['runs/cpu-seed0', 'runs/cpu-seed1']
+    routed = m['planners']['routed']
+    assert routed['seeds'] == [0, 1] and routed['per_seed'] == [50.0, 70.0]
+    assert (routed['overall_success_mean'], routed['overall_success_std']) == (60.0, 10.0)
+    assert routed['per_task_success'] == {'task1': 50.0} and routed['mean_length'] == 800.0
+    assert m['planners']['model_out']['seeds'] == [0]
+    with pytest.raises(SystemExit, match='routed has training seed'):
+        merge([a, a])
+    with pytest.raises(SystemExit, match='differ in'):
+        merge([a, write(tmp_path, 'd.json', 2, {}, episodes=20)])
