@@ -94,16 +94,18 @@ def _merged_planner(parts):
     weighted = lambda values: float(np.dot(n, values) / n.sum())  # noqa: E731
     per_seed = [x for p in rows for x in p['per_seed']]
     tasks = rows[0]['per_task_success']
-    return {
+    out = {
         **{k: v for k, v in rows[0].items() if k in ('named_config', 'controller', 'overrides')},
         'per_task_success': {t: weighted([p['per_task_success'][t] for p in rows]) for t in tasks},
         'overall_success_mean': float(np.mean(per_seed)),
         'overall_success_std': float(np.std(per_seed)),
         'per_seed': per_seed,
         'mean_length': weighted([p['mean_length'] for p in rows]),
-        'coarse_used_fraction': weighted([p['coarse_used_fraction'] for p in rows]),
         'eval_minutes': [m for p in rows for m in p['eval_minutes']],
     }
+    if all('coarse_used_fraction' in p for p in rows):  # files written before the key existed lack it
+        out['coarse_used_fraction'] = weighted([p['coarse_used_fraction'] for p in rows])
+    return out
 
 
 def main():
