@@ -107,7 +107,7 @@ def merge(args):
 
 
 def planners(args):
-    """The three-planner table of bench/planners.py JSONs; with --results-dir also planners_table.md there."""
+    """The planner table of bench/planners.py JSONs; with --results-dir also planners_table.md there."""
     files = [read_json(f) for f in args.planners]
     missing = [f for f, r in zip(args.planners, files, strict=True) if r is None]
     if missing:

@@ -78,8 +78,8 @@ def _planner_cell(c, row_seeds):
     if c is None:
         return '-'
     cell = f'{c["overall_success_mean"]:.1f} ±{c["overall_success_std"]:.1f} ({c["mean_length"]:.0f})'
-    fewer = len(c.get('seeds', ())) or row_seeds  # a merged file's planner run on fewer seeds than its row
-    return cell if fewer == row_seeds else f'{cell} [seeds {", ".join(map(str, c["seeds"]))}]'
+    n = len(c.get('seeds', ())) or row_seeds  # a merged file's planner may have run on fewer seeds than its row
+    return cell if n == row_seeds else f'{cell} [seeds {", ".join(map(str, c["seeds"]))}]'
 
 
 def _length_ratios(cells, dataset):

@@ -194,7 +194,8 @@ def _inverse_fn(net):
 
 
 def _inverse_step_actions(planner, batch, k):
-    """[E, act] raw: f(s_t, the plan's next keyframe, its gap) for every env (finished ones are not executed)."""
+    """[E, act] raw: f(s_t, the plan's keyframe planner.track_ahead steps on, its gap) for every env (finished
+    ones are not executed)."""
     pm = planner.model
     index, gap = step_targets(k, planner.config.dense_stride, pm.horizon, planner.config.track_ahead)
     e = len(batch.envs)
