@@ -113,7 +113,9 @@ def main():
     p.add_argument('--eval-seed', type=int, default=1, help='default 1: a seed no setting was tuned on')
     p.add_argument('--episodes', type=int, default=50, help='per task (OGBench: 50)')
     p.add_argument('--planners', nargs='+', default=list(DEFAULT_PLANNERS), choices=list(PLANNERS))
-    p.add_argument('--merge', nargs='+', default=None, metavar='JSON', help='join files of other seeds into --out')
+    p.add_argument(
+        '--merge', nargs='+', default=None, metavar='JSON', help='join files of other seeds or planners into --out'
+    )
     args = p.parse_args()
     if args.merge:
         if not args.out:

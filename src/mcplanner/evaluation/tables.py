@@ -84,7 +84,7 @@ def _planner_cell(c, row_seeds):
 
 def _length_ratios(cells, dataset):
     line = cells.get((dataset, 'model_out'))
-    routed = [(p, cells.get((dataset, p))) for p in ('routed', 'routed_inverse', 'routed_inverse_ahead8')]
+    routed = [(p, cells.get((dataset, p))) for p in PLANNER_COLUMNS if p.startswith('routed')]
     # Only over the same training seeds as the line's (a merged file's planners may have run on different ones).
     routed = [(p, c) for p, c in routed if c is not None and c.get('seeds') == line.get('seeds')] if line else []
     if not routed:
