@@ -287,6 +287,38 @@ def apply_overrides(config, overrides):
 
 POSITIVE = ('planner.replan_every', 'planner.track_ahead')  # steps: 0 or less has no meaning
 
+# The settings that read a state's first two dimensions as the agent's position in a maze (the locomaze families),
+# with the value that turns each off. On a dataset without a maze (manipulation) they are off: `load` sets these
+# values before --set, and check_dataset refuses a config that turns one back on.
+MAZE_ONLY = {
+    'model.position_freqs': 0,  # Fourier features of x_t's xy
+    'critic.position_freqs': 0,  # the same for the critic's obs and goal
+    'train.split_at_jumps': False,  # teleports found by xy displacement (data/jumps.py)
+    'routing.avoid_jumps': False,  # teleporter discs in xy (planners/routing/hazards.py)
+    'routing.line_of_sight': False,  # the occupancy grid of the data's xy (planners/routing/sight.py)
+}
+
+
+def _value(config, key):
+    section, _, field = key.partition('.')
+    return getattr(getattr(config, section), field)
+
+
+def check_dataset(config, dataset):
+    """UserError where `config` turns on a maze-only setting (MAZE_ONLY) for a dataset without a maze."""
+    from mcplanner.data.registry import has_maze
+
+    if has_maze(dataset):
+        return
+    on = [k for k, off in MAZE_ONLY.items() if _value(config, k) != off]
+    if on:
+        fix = ' '.join(f'--set {k}={str(MAZE_ONLY[k]).lower()}' for k in on)
+        raise UserError(
+            f'{", ".join(on)} {"reads" if len(on) == 1 else "read"} the first two state dimensions as a position '
+            f'in a maze, and {dataset} has no '
+            f'maze; turn them off ({fix})'
+        )
+
 
 def _presets(data, dataset):
     """The overrides a named config's JSON `data` applies to `dataset` ("presets": pattern -> overrides, in order)."""
@@ -310,8 +342,9 @@ def method_overrides(data, method):
 
 
 def load(name, overrides=None, dataset=None, method=Method.MCPLANNER):
-    """A named config, with its presets for `dataset` (when given), then `method`'s overrides, then `overrides`
-    ('section.field' -> value; a `train.method` there chooses the method, with its defaults)."""
+    """A named config, with its presets for `dataset` (when given), then `method`'s overrides, then (a dataset
+    without a maze) MAZE_ONLY's off values, then `overrides` ('section.field' -> value; a `train.method` there
+    chooses the method, with its defaults)."""
     method = (overrides or {}).get('train.method', method)
     data = _read(name)
     flat = {k: v for k, v in data.items() if not k.startswith('_') and k not in ('presets', 'methods')}
@@ -319,7 +352,14 @@ def load(name, overrides=None, dataset=None, method=Method.MCPLANNER):
     if dataset is not None:
         config = apply_overrides(config, _presets(data, dataset))
     config = apply_overrides(config, method_overrides(data, method))
-    return apply_overrides(config, overrides or {})
+    if dataset is not None:
+        from mcplanner.data.registry import has_maze
+
+        config = config if has_maze(dataset) else apply_overrides(config, MAZE_ONLY)
+    config = apply_overrides(config, overrides or {})
+    if dataset is not None:
+        check_dataset(config, dataset)
+    return config
 
 
 def planning_of(run_config, overrides=None, named=None):

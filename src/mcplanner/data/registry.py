@@ -89,6 +89,17 @@ EXPERT_FAMILIES = {'antmaze': 'ant'}
 MAZE_FAMILIES = ('pointmaze', 'antmaze')  # locomaze envs: the first two state dimensions are xy in a maze
 
 
+def has_maze(name):
+    """Whether dataset `name`'s states begin with the agent's xy in a maze (a locomaze family)."""
+    return get_spec(name).family in MAZE_FAMILIES
+
+
+def position_dims(name):
+    """The state dimensions that say where the agent is, for distances between states: 2 (the xy) in a maze,
+    None (every dimension) elsewhere."""
+    return 2 if has_maze(name) else None
+
+
 def get_spec(name):
     """The spec of a dataset name; a clear error listing the supported names otherwise."""
     if name in DATASETS:

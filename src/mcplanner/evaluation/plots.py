@@ -1,4 +1,5 @@
-"""PNG pictures of plans: the maze, start, goal, coarse subgoals, the chosen dense plan and the executed path."""
+"""PNG pictures of plans: the maze, start, goal, coarse subgoals, the chosen dense plan and the executed path; for
+manipulation, each object's distance to its goal along the episodes."""
 
 import matplotlib
 
@@ -64,6 +65,27 @@ def plot_episodes(path, geometry, paths, goals, success, title=''):
     ax.plot(*goals[0][:2], '*', color='tab:blue', ms=14, label='goal (first episode)')
     ax.legend(loc='upper right', fontsize=7, framealpha=0.8)
     ax.set_title(f'{title}: {int(np.sum(success))} of {len(paths)} succeed', fontsize=9)
+    save_png(fig, path)
+
+
+def plot_object_errors(path, episodes, success, threshold, title=''):
+    """Every episode of one manipulation task: each object's distance to its goal over time (one panel per object,
+    data/objects.object_errors; `episodes` holds one {label: [T]} per episode), green where the env reported
+    success, red where it did not; the env's success threshold (metres) dashed."""
+    labels = list(episodes[0])
+    fig, axes = plt.subplots(1, len(labels), figsize=(3.2 * len(labels), 3), squeeze=False)
+    for ax, label in zip(axes[0], labels, strict=True):
+        for errors, ok in zip(episodes, success, strict=True):
+            ax.plot(errors[label], '-', color='tab:green' if ok else 'tab:red', lw=0.8, alpha=0.5)
+        if label == 'buttons':
+            ax.set_ylabel('buttons not in their goal state')
+        else:
+            ax.axhline(threshold, color='k', ls='--', lw=0.8, label=f'success ({threshold} m)')
+            ax.set_ylabel('distance to goal (m)')
+            ax.legend(loc='upper right', fontsize=7)
+        ax.set_xlabel('step')
+        ax.set_title(label, fontsize=9)
+    fig.suptitle(f'{title}: {int(np.sum(success))} of {len(episodes)} succeed', fontsize=9)
     save_png(fig, path)
 
 

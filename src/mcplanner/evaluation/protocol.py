@@ -11,6 +11,7 @@ import jax
 import numpy as np
 
 from mcplanner.data.registry import MAZE_FAMILIES, get_spec
+from mcplanner.errors import UserError
 from mcplanner.evaluation import progress
 from mcplanner.planners.closed_loop import run_episodes
 from mcplanner.planners.planner import make_planner
@@ -84,6 +85,8 @@ def evaluate(
     Config; default: the run's own); `controller` as planners/closed_loop.run_episodes takes it. `mesh`: the
     devices each decision's rows are split over. `progress_dir`: where finished episodes are kept until the
     caller has written the results (then `result['progress_file']` names the file to delete)."""
+    if controller == 'line' and get_spec(trained.dataset).family != 'pointmaze':
+        raise UserError(f"controller 'line' steers a point by its xy velocity; {trained.dataset} is no PointMaze")
     t0 = time.time()  # the minutes include building the routing layer
     config = config or trained.config
     planner = make_planner(trained, config)

@@ -7,10 +7,11 @@ import os
 import numpy as np
 
 from mcplanner import configs, hardware, run_folder
+from mcplanner.data import objects
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.data.registry import MAZE_FAMILIES, get_spec
 from mcplanner.errors import UserError
-from mcplanner.evaluation.plots import plot_episodes, plot_plan, plot_success_bars
+from mcplanner.evaluation.plots import plot_episodes, plot_object_errors, plot_plan, plot_success_bars
 from mcplanner.evaluation.protocol import evaluate, make_eval_env, percent
 from mcplanner.evaluation.reference import PUBLISHED
 from mcplanner.evaluation.tables import results_table
@@ -80,8 +81,9 @@ def evaluate_runs(
         result['train_minutes'] = train_minutes(workdir)
         result['checkpoint_step'] = trained.step
         runs.append(result)
-        if w_idx == 0 and get_spec(trained.dataset).family in MAZE_FAMILIES:
-            plots_made += maze_plots(out_dir, trained.dataset, tasks, log, task_of)
+        if w_idx == 0:
+            pictures = maze_plots if get_spec(trained.dataset).family in MAZE_FAMILIES else object_plots
+            plots_made += pictures(out_dir, trained.dataset, tasks, log, task_of)
     summary = summarize(runs, trained.dataset, trained.config.name, settings, eval_seed, episodes_per_task, command)
     write_summary(out_dir, summary)
     for path in progress_files:  # the results hold every episode now
@@ -115,6 +117,18 @@ def maze_plots(out_dir, dataset, tasks, log, task_of):
         made.append(os.path.join(out_dir, 'plots', f'task{task}_episodes.png'))
         paths = [log.paths[r] for r in rows]
         plot_episodes(made[-1], geometry, paths, log.goals[rows], log.success[rows], title=f'{dataset} task {task}')
+    return made
+
+
+def object_plots(out_dir, dataset, tasks, log, task_of):
+    """Per manipulation task: every episode's object-to-goal distances over time. Returns the PNG paths."""
+    env_name = get_spec(dataset).env_name
+    made = []
+    for task in tasks:
+        rows = np.flatnonzero(task_of == task)
+        episodes = [objects.object_errors(env_name, log.paths[r], log.goals[r]) for r in rows]
+        made.append(os.path.join(out_dir, 'plots', f'task{task}_objects.png'))
+        plot_object_errors(made[-1], episodes, log.success[rows], objects.THRESHOLD, title=f'{dataset} task {task}')
     return made
 
 

@@ -67,6 +67,7 @@ def make_planner(trained, config=None):
     """The Planner of a trained run with `config` (a Config; default: the run's own), its routing built from the
     run's files (planners/routing)."""
     config = config or trained.config
+    configs.check_dataset(config, trained.dataset)
     strides = tuple(int(k) for k in trained.strides)
     if config.planner.dense_stride not in strides:
         raise UserError(

@@ -164,6 +164,7 @@ def train(
     after that many steps in this call (used to test resuming). `critic_only` runs the critic's own phase alone
     (into RUN/critic; for a run trained without one); `inverse_only` the inverse-dynamics model's (RUN/inverse).
     `devices`: how many devices share each batch (mcplanner/sharding.py; 0: all)."""
+    configs.check_dataset(config, dataset)
     os.makedirs(workdir, exist_ok=True)
     mesh = sharding.make_mesh(devices)
     sharding.check_divisible(config.train.batch_size, mesh, 'train.batch_size')

@@ -10,6 +10,7 @@ are built once per run (`build`); the graph's distances to a batch of goals once
 import flax
 import numpy as np
 
+from mcplanner.data.registry import position_dims
 from mcplanner.planners.routing import graph as graph_lib
 from mcplanner.planners.routing import hazards, sight, step_scale
 from mcplanner.planners.routing.run_files import RunFiles
@@ -44,7 +45,8 @@ def build(trained, pm, rc):
     seen = sight.make(*run.support(), norm) if rc.line_of_sight else None
     knots = None
     if rc.calibrate_steps:
-        a, b, k = step_scale.moving(run.step_pairs())  # hovering pairs would inflate the unit (stitch)
+        # hovering pairs would inflate the unit (stitch)
+        a, b, k = step_scale.moving(run.step_pairs(), dims=position_dims(trained.dataset))
         knots = step_scale.fit(pm, trained.critic_params, (norm.norm_obs(a), norm.norm_obs(b), k))
     paths = None
     if rc.edge > 0:

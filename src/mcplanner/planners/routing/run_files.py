@@ -19,7 +19,7 @@ import numpy as np
 
 from mcplanner import run_folder
 from mcplanner.data import files
-from mcplanner.data.registry import MAZE_FAMILIES, get_spec
+from mcplanner.data.registry import position_dims
 from mcplanner.planners.routing import hazards, nodes, sight, step_scale
 from mcplanner.storage import read_npz, write_npz
 
@@ -55,8 +55,7 @@ class RunFiles:
         def make():
             obs, _ = self._data()
             if draw == 'cover':
-                dims = 2 if get_spec(self.dataset).family in MAZE_FAMILIES else None  # the agent's xy in a maze
-                return {'states': nodes.cover(obs, nodes.COUNT, self.seed, dims=dims)}
+                return {'states': nodes.cover(obs, nodes.COUNT, self.seed, dims=position_dims(self.dataset))}
             return {'states': nodes.draw(obs, nodes.COUNT, self.seed)}
 
         (states,) = self._cached(f'waypoints_{draw}.npz', ['states'], make)

@@ -36,8 +36,9 @@ def draw_pairs(observations, terminals, offsets=OFFSETS, per_offset=PER_OFFSET, 
     return np.concatenate(a), np.concatenate(b), np.concatenate(k)
 
 
-def moving(pairs, share=0.5, quantile=0.9):
-    """The pairs whose xy moved at least `share` of the `quantile` displacement of their offset.
+def moving(pairs, share=0.5, quantile=0.9, dims=2):
+    """The pairs whose position moved at least `share` of the `quantile` displacement of their offset: over the
+    first `dims` coordinates (a maze's xy), or with dims None over all of them, each scaled by its std.
 
     A pair k steps apart says "reachable in k steps", close to the shortest path only while the expert moves.
     Stitch episodes (OGBench: a goal 4 cells away, 201 steps) reach their goal in ~80 steps and hover there for
@@ -45,7 +46,9 @@ def moving(pairs, share=0.5, quantile=0.9):
     put the critic's 0.6 steps at 31 real steps. Relative to each offset's own spread, so no unit is assumed.
     """
     a, b, k = pairs
-    moved = np.linalg.norm(np.asarray(a)[:, :2] - np.asarray(b)[:, :2], axis=1)
+    x, y = (np.asarray(v, np.float32)[:, slice(None) if dims is None else slice(0, dims)] for v in (a, b))
+    scale = np.maximum(np.concatenate([x, y]).std(axis=0), 1e-6) if dims is None else 1.0
+    moved = np.linalg.norm((x - y) / scale, axis=1)
     keep = np.zeros(len(k), bool)
     for off in np.unique(k):
         at = k == off
