@@ -375,3 +375,30 @@ def test_report_tabulates_planner_files_of_one_dataset_side_by_side(tmp_path, ca
     assert 'measured on different episodes or seeds' in capsys.readouterr().err
     assert main(['report', '--planners', str(tmp_path / 'missing.json')]) == 2
     assert 'no such file' in capsys.readouterr().err
+
+
+def test_results_rows_name_the_routing_features_they_planned_with():
+    from mcplanner import configs
+    from mcplanner.evaluation.tables import results_table, routing_features
+
+    routed = dataclasses.asdict(configs.load('cpu', dataset='pointmaze-giant-navigate-v0').routing)
+    assert routing_features({'routing': routed}) == '4096 waypoints, graph 8, sight, teleporters, step unit'
+    cube = dataclasses.asdict(configs.load('cpu', dataset='cube-single-play-v0').routing)
+    assert routing_features({'routing': cube}) == '1024 waypoints, graph 8, step unit'
+    assert routing_features({'routing': dataclasses.asdict(configs.load('paper').routing)}) == 'none'
+    # results that keep the routing keys in the planner section
+    assert (
+        routing_features({'waypoints': 1024, 'waypoint_edge': 4, 'calibrate_steps': False}) == '1024 waypoints, graph 4'
+    )
+    row = {
+        'dataset': 'cube-single-play-v0',
+        'overall_success_mean': 40.0,
+        'overall_success_std': 2.0,
+        'seeds': [0, 1],
+        'per_task_success': {f'task{t}': 40.0 for t in range(1, 6)},
+        'episodes_per_task': 50,
+        'planner': {'routing': cube},
+    }
+    assert '| cube | single-play-v0 | 40 ±2 | 2 x 5 x 50 | 1024 waypoints, graph 8, step unit | 45 | 72 (SAW) |' in (
+        results_table([row])
+    )

@@ -1,16 +1,39 @@
 """The Markdown results table, laid out like the paper's Table 1, with published figures beside ours."""
 
+from mcplanner.configs import ROUTING_KEYS
 from mcplanner.evaluation.reference import PUBLISHED
 
 
+def routing_features(planner):
+    """The routing features a results row planned with (its `planner` settings), named: e.g. '1024 waypoints,
+    graph 8, sight, teleporters, step unit', or 'none' (Alg. 2 alone). Results that keep the routing keys in the
+    planner section (configs.ROUTING_KEYS) are read too."""
+    routing = dict((planner or {}).get('routing') or {})
+    for old, new in ROUTING_KEYS.items():
+        field = old.partition('.')[2]
+        if field in (planner or {}):
+            routing.setdefault(new.partition('.')[2], planner[field])
+    if not routing.get('waypoints'):
+        return 'teleporters' if routing.get('avoid_jumps') else 'none'
+    named = [f'{routing["waypoints"]} waypoints']
+    if routing.get('edge'):
+        named.append(f'graph {routing["edge"]}')
+    named += [name for key, name in FEATURES if routing.get(key)]
+    return ', '.join(named)
+
+
+FEATURES = (('line_of_sight', 'sight'), ('avoid_jumps', 'teleporters'), ('calibrate_steps', 'step unit'))
+
+
 def results_table(rows):
-    """rows: dicts with dataset, overall_success_mean, overall_success_std, seeds, episodes_per_task, and the
-    `method` they measure (one for all rows; older results are MCPlanner's)."""
+    """rows: dicts with dataset, overall_success_mean, overall_success_std, seeds, episodes_per_task, the
+    `method` they measure (one for all rows; older results are MCPlanner's) and the `planner` settings, whose
+    routing features the table names."""
     method = rows[0].get('method', 'mcplanner') if rows else 'mcplanner'
     ours = 'MCPlanner (ours)' if method == 'mcplanner' else f'{method} (measured here)'
     lines = [
-        f'| Environment | Dataset | {ours} | seeds x tasks x episodes | MCPlanner (paper) | best published |',
-        '|---|---|---|---|---|---|',
+        f'| Environment | Dataset | {ours} | seeds x tasks x episodes | routing | MCPlanner (paper) | best published |',
+        '|---|---|---|---|---|---|---|',
     ]
     for r in rows:
         env, _, rest = r['dataset'].partition('-')
@@ -18,6 +41,7 @@ def results_table(rows):
         ours = f'{r["overall_success_mean"]:.0f} ±{r["overall_success_std"]:.0f}'
         lines.append(
             f'| {env} | {rest} | {ours} | {len(r["seeds"])} x {len(r["per_task_success"])} x {r["episodes_per_task"]} '
+            f'| {routing_features(r.get("planner"))} '
             f'| {paper if paper is not None else "-"} | {best if best is not None else "-"} ({who}) |'
         )
     return '\n'.join(lines) + '\n'
