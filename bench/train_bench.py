@@ -3,8 +3,9 @@
     python bench/train_bench.py [--configs cpu paper] [--out docs/results/train_bench.json]
 
 Prints steps/s for each config, FLOPs per update (XLA cost analysis), the fraction of this machine's measured
-float32 matmul peak, the MCPlanner / FM update-cost ratio, and what each part of the update costs (the ms saved
-by dropping it: OT pairing, L_MS, L_ctrl, L_FM; timed interleaved with the full update).
+float32 matmul peak, the MCPlanner / FM update-cost ratio, what each part of the update costs (the ms saved
+by dropping it: OT pairing, L_MS, L_ctrl, L_FM; timed interleaved with the full update), and the core's cost
+(L_FM + L_GCTM with its teacher, no L_MS, L_ctrl or pairing) as a multiple of FM's.
 """
 
 import argparse
@@ -36,6 +37,9 @@ WITHOUT = {
     'ctrl_loss': {'use_ctrl': False},
     'fm_loss': {'lambda_fm': 0.0},
 }
+# The update's core: L_FM and L_GCTM with its EMA teacher (two forward-backward passes and three teacher forwards),
+# the floor of Eq. 15's cost whatever L_MS, L_ctrl and the pairing cost.
+CORE = {'use_ms': False, 'use_ctrl': False, 'ot': False}
 
 
 def bench_config(name, repeats):
@@ -69,7 +73,12 @@ def bench_config(name, repeats):
         fns[f'without {part}'] = lambda tc=tc: update(
             state_nc, batch, goal_batch, grid, critic_config=config.critic, **{**static, 'train_config': tc}
         )[1]['train/loss']
+    core_tc = dataclasses.replace(config.train, **CORE)
+    fns['core'] = lambda: update(
+        state_nc, batch, goal_batch, grid, critic_config=config.critic, **{**static, 'train_config': core_tc}
+    )[1]['train/loss']
     seconds = time_calls(fns, repeats)
+    core = seconds.pop('core')
     full = seconds['mcplanner']
     saved = {part: 1000 * (full - seconds.pop(f'without {part}')) for part in WITHOUT}
     flops_mc = flops_of(update, state_nc, batch, goal_batch, grid, critic_config=config.critic, **static)
@@ -82,6 +91,8 @@ def bench_config(name, repeats):
         'steps_per_s': {k: 1.0 / v for k, v in seconds.items()},
         'update_ms': {k: 1000 * v for k, v in seconds.items()},
         'update_cost_ratio_vs_fm': seconds['mcplanner'] / seconds['fm'],
+        'core_update_ms': 1000 * core,
+        'core_cost_ratio_vs_fm': core / seconds['fm'],
         'flops_per_update': {'mcplanner': flops_mc, 'fm': flops_fm},
         'flops_ratio_vs_fm': (flops_mc / flops_fm) if flops_mc and flops_fm else None,
         'term_costs': {'full_ms': 1000 * full, 'saved_ms_without': saved},
@@ -118,6 +129,10 @@ def main():
         )
         saved = ', '.join(f'{k} {v:.1f}' for k, v in r['term_costs']['saved_ms_without'].items())
         print(f'       ms saved per update without: {saved} (of {r["term_costs"]["full_ms"]:.1f})')
+        print(
+            f'       core (L_FM + L_GCTM with its teacher) {r["core_update_ms"]:.1f} ms: '
+            f'{r["core_cost_ratio_vs_fm"]:.2f}x FM'
+        )
     print(f'measured float32 matmul peak: {peak / 1e9:.1f} GFLOP/s')
     out = {
         **hardware.provenance(),
