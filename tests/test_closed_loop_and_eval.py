@@ -194,7 +194,7 @@ def test_eval_smoke_writes_results_and_plots(tiny_run, tmp_path):
     with open(os.path.join(out, 'table.md')) as f:
         row = f.read().splitlines()[2]
     ours = f'{r["overall_success_mean"]:.0f} ±0'
-    assert row == f'| pointmaze | medium-navigate-v0 | {ours} | 1 x 2 x 1 | 86 | 91 (GCIQL+TTGS) |'
+    assert row == f'| pointmaze | medium-navigate-v0 | {ours} | 1 x 2 x 1 | none | 86 | 91 (GCIQL+TTGS) |'
 
 
 @pytest.mark.slow
