@@ -313,10 +313,10 @@ def check_dataset(config, dataset):
     on = [k for k, off in MAZE_ONLY.items() if _value(config, k) != off]
     if on:
         fix = ' '.join(f'--set {k}={str(MAZE_ONLY[k]).lower()}' for k in on)
+        verb = 'reads' if len(on) == 1 else 'read'
         raise UserError(
-            f'{", ".join(on)} {"reads" if len(on) == 1 else "read"} the first two state dimensions as a position '
-            f'in a maze, and {dataset} has no '
-            f'maze; turn them off ({fix})'
+            f'{", ".join(on)} {verb} the first two state dimensions as a position in a maze, and {dataset} has '
+            f'no maze; turn {"it" if len(on) == 1 else "them"} off ({fix})'
         )
 
 

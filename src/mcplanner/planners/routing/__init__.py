@@ -45,7 +45,7 @@ def build(trained, pm, rc):
     seen = sight.make(*run.support(), norm) if rc.line_of_sight else None
     knots = None
     if rc.calibrate_steps:
-        # hovering pairs would inflate the unit (stitch)
+        # pairs that moved: hovering ones would inflate the unit (stitch)
         a, b, k = step_scale.moving(run.step_pairs(), dims=position_dims(trained.dataset))
         knots = step_scale.fit(pm, trained.critic_params, (norm.norm_obs(a), norm.norm_obs(b), k))
     paths = None
