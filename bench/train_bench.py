@@ -68,15 +68,16 @@ def bench_config(name, repeats):
         ],
         'fm': lambda: fm_update(state_nc.params, state_nc.opt_state, batch, key, gctm=gctm, tx=tx, act_dim=ACT_DIM)[2],
     }
-    for part, change in WITHOUT.items():  # the same update with one part dropped, in the same interleaved rounds
+
+    def variant(change):  # the same update with train-config changes, timed in the same interleaved rounds
         tc = dataclasses.replace(config.train, **change)
-        fns[f'without {part}'] = lambda tc=tc: update(
+        return lambda: update(
             state_nc, batch, goal_batch, grid, critic_config=config.critic, **{**static, 'train_config': tc}
         )[1]['train/loss']
-    core_tc = dataclasses.replace(config.train, **CORE)
-    fns['core'] = lambda: update(
-        state_nc, batch, goal_batch, grid, critic_config=config.critic, **{**static, 'train_config': core_tc}
-    )[1]['train/loss']
+
+    for part, change in WITHOUT.items():
+        fns[f'without {part}'] = variant(change)
+    fns['core'] = variant(CORE)
     seconds = time_calls(fns, repeats)
     core = seconds.pop('core')
     full = seconds['mcplanner']

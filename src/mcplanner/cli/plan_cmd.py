@@ -7,7 +7,7 @@ import numpy as np
 
 from mcplanner.cli.common import add_planner_overrides, planning_from_args
 from mcplanner.data.maze_geometry import MazeGeometry
-from mcplanner.data.registry import MAZE_FAMILIES, get_spec
+from mcplanner.data.registry import has_maze
 from mcplanner.errors import UserError
 from mcplanner.evaluation.plots import plot_plan
 from mcplanner.evaluation.protocol import make_eval_env
@@ -80,7 +80,7 @@ def run(args):
     from mcplanner.planners.query import plan_query
     from mcplanner.training.components import load_trained
 
-    if get_spec(args.dataset).family not in MAZE_FAMILIES:
+    if not has_maze(args.dataset):
         raise UserError('mcplanner plan draws maze plans; it supports pointmaze and antmaze datasets')
     trained = load_trained(args.checkpoint)
     if trained.dataset != args.dataset:

@@ -7,6 +7,7 @@ import fnmatch
 import json
 from importlib import resources
 
+from mcplanner.data.registry import has_maze
 from mcplanner.errors import UserError
 
 
@@ -306,8 +307,6 @@ def _value(config, key):
 
 def check_dataset(config, dataset):
     """UserError where `config` turns on a maze-only setting (MAZE_ONLY) for a dataset without a maze."""
-    from mcplanner.data.registry import has_maze
-
     if has_maze(dataset):
         return
     on = [k for k, off in MAZE_ONLY.items() if _value(config, k) != off]
@@ -352,13 +351,12 @@ def load(name, overrides=None, dataset=None, method=Method.MCPLANNER):
     if dataset is not None:
         config = apply_overrides(config, _presets(data, dataset))
     config = apply_overrides(config, method_overrides(data, method))
-    if dataset is not None:
-        from mcplanner.data.registry import has_maze
-
-        config = config if has_maze(dataset) else apply_overrides(config, MAZE_ONLY)
+    if dataset is None:
+        return apply_overrides(config, overrides or {})
+    if not has_maze(dataset):
+        config = apply_overrides(config, MAZE_ONLY)
     config = apply_overrides(config, overrides or {})
-    if dataset is not None:
-        check_dataset(config, dataset)
+    check_dataset(config, dataset)
     return config
 
 

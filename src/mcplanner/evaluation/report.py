@@ -9,7 +9,7 @@ import numpy as np
 from mcplanner import configs, hardware, run_folder
 from mcplanner.data import objects
 from mcplanner.data.maze_geometry import MazeGeometry
-from mcplanner.data.registry import MAZE_FAMILIES, get_spec
+from mcplanner.data.registry import get_spec, has_maze
 from mcplanner.errors import UserError
 from mcplanner.evaluation.plots import plot_episodes, plot_object_errors, plot_plan, plot_success_bars
 from mcplanner.evaluation.protocol import evaluate, make_eval_env, percent
@@ -82,7 +82,7 @@ def evaluate_runs(
         result['checkpoint_step'] = trained.step
         runs.append(result)
         if w_idx == 0:
-            pictures = maze_plots if get_spec(trained.dataset).family in MAZE_FAMILIES else object_plots
+            pictures = maze_plots if has_maze(trained.dataset) else object_plots
             plots_made += pictures(out_dir, trained.dataset, tasks, log, task_of)
     summary = summarize(runs, trained.dataset, trained.config.name, settings, eval_seed, episodes_per_task, command)
     write_summary(out_dir, summary)
