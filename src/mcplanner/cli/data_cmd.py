@@ -5,7 +5,7 @@ import os
 
 from mcplanner.cli.common import command_line
 from mcplanner.data import files
-from mcplanner.data.make import make_dataset
+from mcplanner.data.make import default_workers, make_dataset
 from mcplanner.data.registry import DATASETS, EXPERT_FAMILIES, dataset_dir
 from mcplanner.storage import write_json
 
@@ -35,6 +35,12 @@ def add_parser(sub):
         default=None,
         help='expert run dir for datasets collected by a trained expert (antmaze): default runs/experts/ant',
     )
+    make.add_argument(
+        '--workers',
+        type=int,
+        default=default_workers(),
+        help='processes collecting chunks at once (default: one per core, at most 8: %(default)s here)',
+    )
     make.set_defaults(func=run_make)
 
     inf = dsub.add_parser('info', help='transitions, episodes, lengths, per-dimension ranges, file sizes')
@@ -57,6 +63,7 @@ def run_make(args):
         args.force,
         command=command_line(),
         expert_dir=args.expert,
+        workers=args.workers,
     )
     if out['status'] == 'exists':
         print(f'{args.name}: files exist, kept as they are (use --force to regenerate): {out["paths"][0]}')

@@ -10,7 +10,7 @@ from mcplanner.cli.common import (
     default_workdir,
     print_eval_summary,
 )
-from mcplanner.data.make import make_dataset
+from mcplanner.data.make import default_workers, make_dataset
 from mcplanner.evaluation.report import evaluate_runs
 from mcplanner.storage import write_json
 from mcplanner.training.loop import train
@@ -52,7 +52,13 @@ def run(args):
 
     print(f'[1/3] data: {args.dataset}')
     made = make_dataset(
-        args.dataset, args.dataset_dir, args.episodes, seed=0, command=command_line(), show_progress=progress
+        args.dataset,
+        args.dataset_dir,
+        args.episodes,
+        seed=0,
+        command=command_line(),
+        show_progress=progress,
+        workers=default_workers(),
     )
     print(f'      {made["status"]}: {made["paths"][0]}')
     stage_done('data')

@@ -151,35 +151,37 @@ def _manip_episodes(spec, env, rng, total_episodes):
         yield rows
 
 
-def collect(spec, train_episodes, seed, progress=None, expert_action=None):
-    """Collects `train_episodes` (+10%, at least 1, for validation) episodes; returns (train, val) dicts.
+def chunk_seeds(seed, index):
+    """(numpy global seed, default_rng, env seed) of chunk `index`: each chunk draws from its own streams, so chunks
+    can be collected in any order, by any process, and a resumed run redraws exactly the chunks it lacks."""
+    sequence = np.random.SeedSequence([seed, index])
+    global_seed, env_seed = (int(v) for v in sequence.generate_state(2))
+    return global_seed, np.random.default_rng(sequence), env_seed
+
+
+def collect_chunk(spec, seed, index, count, expert_action=None, progress=None):
+    """Episodes of chunk `index` (`count` of them) as a dict of arrays, OGBench's keys and dtypes.
 
     AntMaze needs `expert_action(ob, direction)`, the trained ant expert (see mcplanner.expert).
     `progress(n)` is called after each episode. The OGBench oracles and env noise draw from numpy's global
-    RNG, so it is seeded here too: same seed, same dataset.
+    RNG, so it is seeded here too: same seed and chunk, same episodes.
     """
-    val_episodes = max(1, train_episodes // 10)
-    total = train_episodes + val_episodes
-    np.random.seed(seed)
-    rng = np.random.default_rng(seed)
+    global_seed, rng, env_seed = chunk_seeds(seed, index)
+    np.random.seed(global_seed)
     env = _make_env(spec)
-    env.reset(seed=seed)
+    env.reset(seed=env_seed)
     if spec.family in MAZE_FAMILIES:
         if spec.family == 'antmaze' and expert_action is None:
             raise ValueError(f'{spec.name} needs expert_action, the trained ant expert')
         act = point_oracle_action if spec.family == 'pointmaze' else expert_action
-        episodes = _maze_episodes(spec, env, MazeGeometry.from_env(env), rng, total, act)
+        episodes = _maze_episodes(spec, env, MazeGeometry.from_env(env), rng, count, act)
     else:
-        episodes = _manip_episodes(spec, env, rng, total)
-    buffer = _Buffer(total, spec.episode_steps)
+        episodes = _manip_episodes(spec, env, rng, count)
+    buffer = _Buffer(count, spec.episode_steps)
     for rows in episodes:
         for row in rows:
             buffer.add(**row)
         if progress is not None:
             progress(1)
     env.close()
-    split = train_episodes * spec.episode_steps
-    arrays = {k: v[: buffer.pos] for k, v in buffer.arrays.items()}
-    train = {k: v[:split] for k, v in arrays.items()}
-    val = {k: v[split:] for k, v in arrays.items()}
-    return train, val
+    return {k: v[: buffer.pos] for k, v in buffer.arrays.items()}
