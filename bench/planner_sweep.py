@@ -1,12 +1,14 @@
-"""Closed-loop success as a function of the planner's N (candidates), K (coarse times) and r (refinement steps).
+"""Closed-loop success as a function of the planner's N (candidates), K (coarse times), r (refinement steps) and,
+with `--axes replan_every`, the environment steps between decisions.
 
-    python bench/planner_sweep.py --checkpoint RUN [RUN ...] [--episodes 10] [--out docs/results/planner_sweep.json]
+    python bench/planner_sweep.py --checkpoint RUN [RUN ...] [--episodes 10] [--axes ...] [--out docs/results/X.json]
 
-One axis at a time around the planner and routing the first run trained with (plus any --set): N in 1 4 16 32, K in
-2 5 10, r in 0 2 4, each evaluated on tasks 1-5 with the same episodes (same env seeds) and the same trained runs. K
-only moves the plan when candidates are scored on the chain (planner.endpoint = chain: the plan is G(G(x1, 1,
-t_{K-1}), t_{K-1}, 0)); with the jump it changes only the pictures, so the K axis is always run on the chain. Writes
-the JSON and a PNG with one panel per axis.
+One axis at a time around the planner and routing the first run trained with (plus any --set): N in 1 4 16 32, K
+in 2 5 10, r in 0 2 4 (the default axes), the replanning interval in 1 2 4 8 16, each evaluated on tasks 1-5 with
+the same episodes (same env seeds) and the same trained runs. K only moves the plan when candidates are scored on
+the chain (planner.endpoint = chain: the plan is G(G(x1, 1, t_{K-1}), t_{K-1}, 0)); with the jump it changes only
+the pictures, so the K axis is always run on the chain. Writes the JSON (success and mean episode length per
+setting) and a PNG with one panel per axis.
 """
 
 import argparse
@@ -24,7 +26,10 @@ AXES = {
     'num_candidates': (1, 4, 16, 32),
     'coarse_times': (2, 5, 10),
     'refine_steps': (0, 2, 4),
+    'replan_every': (1, 2, 4, 8, 16),
 }
+DEFAULT_AXES = ('num_candidates', 'coarse_times', 'refine_steps')
+LABELS = {'num_candidates': 'N', 'coarse_times': 'K (chain)', 'refine_steps': 'r', 'replan_every': 'steps per decision'}
 
 
 def coarse_grid(k):
@@ -41,20 +46,21 @@ def setting(base, axis, value):
     return dataclasses.replace(base, planner=pc)
 
 
-def plot(path, rows):
+def plot(path, rows, axes_run):
     import matplotlib
 
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(AXES), figsize=(4 * len(AXES), 3.2), sharey=True)
-    for ax, axis in zip(axes, AXES, strict=True):
+    fig, axes = plt.subplots(1, len(axes_run), figsize=(4 * len(axes_run), 3.2), sharey=True, squeeze=False)
+    axes = axes[0]
+    for ax, axis in zip(axes, axes_run, strict=True):
         pts = [r for r in rows if r['axis'] == axis]
         x = [r['value'] for r in pts]
         m = [r['overall_success_mean'] for r in pts]
         s = [r['overall_success_std'] for r in pts]
         ax.errorbar(x, m, yerr=s, marker='o', capsize=3)
-        ax.set_xlabel({'num_candidates': 'N', 'coarse_times': 'K (chain)', 'refine_steps': 'r'}[axis])
+        ax.set_xlabel(LABELS[axis])
         ax.set_xticks(x)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel('success (%)')
@@ -70,7 +76,7 @@ def main():
     p.add_argument('--episodes', type=int, default=10, help='episodes per task (default 10)')
     p.add_argument('--eval-seed', type=int, default=0)
     p.add_argument('--set', dest='overrides', action='append', default=[], metavar='SECTION.KEY=VALUE')
-    p.add_argument('--axes', nargs='+', default=list(AXES), choices=list(AXES))
+    p.add_argument('--axes', nargs='+', default=list(DEFAULT_AXES), choices=list(AXES))
     p.add_argument('--out', default=None, help='JSON path; the PNG goes beside it')
     args = p.parse_args()
     t0 = time.time()
@@ -84,11 +90,12 @@ def main():
             if pc in done:  # the base setting appears on every axis: evaluate it once
                 rows.append({**done[pc], 'axis': axis, 'value': value})
                 continue
-            overall, per_task = [], []
+            overall, per_task, lengths = [], [], []
             for trained in runs:
                 result, _, _ = evaluate(trained, (1, 2, 3, 4, 5), args.episodes, args.eval_seed, config, False)
                 overall.append(result['overall_success'])
                 per_task.append(result['per_task_success'])
+                lengths.append(result['mean_length'])
             row = {
                 'axis': axis,
                 'value': value,
@@ -97,6 +104,7 @@ def main():
                 'overall_success_std': float(np.std(overall)),
                 'per_seed': overall,
                 'per_task_success': {k: float(np.mean([t[k] for t in per_task])) for k in per_task[0]},
+                'mean_length': float(np.mean(lengths)),
             }
             done[pc] = row
             rows.append(row)
@@ -112,7 +120,7 @@ def main():
     }
     if args.out:
         write_json(args.out, out)
-        plot(args.out.rsplit('.', 1)[0] + '.png', rows)
+        plot(args.out.rsplit('.', 1)[0] + '.png', rows, args.axes)
 
 
 if __name__ == '__main__':
