@@ -100,5 +100,24 @@ def test_cube_trains_evaluates_and_draws_without_reading_xy(tmp_path, monkeypatc
     result = json.load(open(os.path.join(out, 'results.json')))
     assert result['runs'][0]['episode_length'][0] <= 200  # cube-single's evaluation time limit
     assert os.path.getsize(os.path.join(out, 'plots', 'task1_objects.png')) > 0
+    assert os.path.getsize(os.path.join(out, 'plots', 'task1_frames.png')) > 0  # rendered offscreen (EGL)
     assert main([*args[:-1], '--set', 'routing.avoid_jumps=true']) == 2
     assert 'routing.avoid_jumps' in capsys.readouterr().err
+
+
+def test_replayed_actions_pass_through_the_evaluated_states():
+    from mcplanner.evaluation import frames
+    from mcplanner.evaluation.protocol import protocol_episodes
+
+    envs, resets, _ = protocol_episodes(DATASET, (2,), 1, seed=3)
+    env, reset = envs[0], resets[0]
+    ob, _ = env.reset(**reset)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (25, env.action_space.shape[0])).astype(np.float32)
+    for a in actions:
+        ob, *_ = env.step(a)
+    env.close()
+    steps, images, goal, last = frames.replay(DATASET, reset, actions, count=4, size=48)
+    assert steps == [0, 8, 17, 25] and images.shape == (4, 48, 48, 3) and goal.shape == (48, 48, 3)
+    np.testing.assert_array_equal(last, ob)
+    assert frames.frame_steps(3, 6) == [0, 1, 2, 3]

@@ -89,6 +89,17 @@ def plot_object_errors(path, episodes, success, threshold, title=''):
     save_png(fig, path)
 
 
+def plot_frames(path, steps, frames, goal, title=''):
+    """One episode as a strip: its rendered frames at `steps`, then the goal's rendering."""
+    fig, axes = plt.subplots(1, len(frames) + 1, figsize=(1.9 * (len(frames) + 1), 2.2))
+    for ax, image, label in zip(axes, [*frames, goal], [f'step {t}' for t in steps] + ['goal'], strict=True):
+        ax.imshow(image)
+        ax.set_title(label, fontsize=8)
+        ax.axis('off')
+    fig.suptitle(title, fontsize=9)
+    save_png(fig, path)
+
+
 def plot_success_bars(path, per_task, title=''):
     fig, ax = plt.subplots(figsize=(5, 3))
     names = list(per_task)

@@ -23,13 +23,14 @@ def percent(x):
     return round(float(x), 6)
 
 
-def make_eval_env(dataset):
+def make_eval_env(dataset, **make_kwargs):
+    """OGBench's evaluation env of `dataset` (`make_kwargs`, e.g. render_mode, go to gymnasium.make)."""
     spec = get_spec(dataset)
     if spec.family in MAZE_FAMILIES:
         import ogbench.locomaze  # noqa: F401
     else:
         import ogbench.manipspace  # noqa: F401
-    return gymnasium.make(spec.env_name)
+    return gymnasium.make(spec.env_name, **make_kwargs)
 
 
 def run_planned_episodes(
@@ -59,15 +60,22 @@ def run_planned_episodes(
     return log
 
 
+def protocol_resets(tasks, episodes_per_task, seed):
+    """(reset kwargs, task) of every episode of OGBench's protocol, in the evaluation's order. The reset seed fixes
+    an episode's start; a manipulation env's goal observation also holds two arm steps that its reset draws from
+    an action space it creates unseeded, so the goal's arm dims (never its objects') vary a little between runs."""
+    return [
+        (dict(seed=seed * 100_000 + task * 1000 + ep, options=dict(task_id=int(task))), task)
+        for task in tasks
+        for ep in range(episodes_per_task)
+    ]
+
+
 def protocol_episodes(dataset, tasks, episodes_per_task, seed):
     """(envs, reset kwargs, task of each) of OGBench's protocol: every episode of every task, one env each."""
-    envs, resets, task_of = [], [], []
-    for task in tasks:
-        for ep in range(episodes_per_task):
-            envs.append(make_eval_env(dataset))
-            resets.append(dict(seed=seed * 100_000 + task * 1000 + ep, options=dict(task_id=int(task))))
-            task_of.append(task)
-    return envs, resets, np.asarray(task_of)
+    resets, task_of = zip(*protocol_resets(tasks, episodes_per_task, seed), strict=True)
+    envs = [make_eval_env(dataset) for _ in resets]
+    return envs, list(resets), np.asarray(task_of)
 
 
 def evaluate(

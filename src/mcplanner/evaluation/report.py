@@ -11,8 +11,9 @@ from mcplanner.data import objects
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.data.registry import get_spec, has_maze
 from mcplanner.errors import UserError
-from mcplanner.evaluation.plots import plot_episodes, plot_object_errors, plot_plan, plot_success_bars
-from mcplanner.evaluation.protocol import evaluate, make_eval_env, percent
+from mcplanner.evaluation import frames
+from mcplanner.evaluation.plots import plot_episodes, plot_frames, plot_object_errors, plot_plan, plot_success_bars
+from mcplanner.evaluation.protocol import evaluate, make_eval_env, percent, protocol_resets
 from mcplanner.evaluation.reference import PUBLISHED
 from mcplanner.evaluation.tables import results_table
 from mcplanner.storage import read_json, write_json, write_text
@@ -82,8 +83,13 @@ def evaluate_runs(
         result['checkpoint_step'] = trained.step
         runs.append(result)
         if w_idx == 0:
-            pictures = maze_plots if has_maze(trained.dataset) else object_plots
-            plots_made += pictures(out_dir, trained.dataset, tasks, log, task_of)
+            if has_maze(trained.dataset):
+                plots_made += maze_plots(out_dir, trained.dataset, tasks, log, task_of)
+            else:
+                plots_made += object_plots(out_dir, trained.dataset, tasks, log, task_of)
+                plots_made += frame_plots(
+                    out_dir, trained.dataset, tasks, log, protocol_resets(tasks, episodes_per_task, eval_seed)
+                )
     summary = summarize(runs, trained.dataset, trained.config.name, settings, eval_seed, episodes_per_task, command)
     write_summary(out_dir, summary)
     for path in progress_files:  # the results hold every episode now
@@ -129,6 +135,29 @@ def object_plots(out_dir, dataset, tasks, log, task_of):
         episodes = [objects.object_errors(env_name, log.paths[r], log.goals[r]) for r in rows]
         made.append(os.path.join(out_dir, 'plots', f'task{task}_objects.png'))
         plot_object_errors(made[-1], episodes, log.success[rows], objects.THRESHOLD, title=f'{dataset} task {task}')
+    return made
+
+
+def frame_plots(out_dir, dataset, tasks, log, resets):
+    """Per manipulation task: rendered frames of its first successful episode (else its first) beside the goal's
+    rendering, replayed from the executed actions (evaluation/frames.py). Returns the PNG paths; none, with a
+    printed reason, where MuJoCo cannot render here."""
+    made = []
+    for task in tasks:
+        rows = [i for i, (_, t) in enumerate(resets) if t == task and len(log.actions[i]) == log.length[i]]
+        if not rows:  # every episode was restored from a file that kept no actions
+            continue
+        i = next((r for r in rows if log.success[r]), rows[0])
+        try:
+            steps, images, goal, last = frames.replay(dataset, resets[i][0], log.actions[i])
+        except frames.RenderUnavailable as e:
+            print(f'frames not drawn: {e}')
+            return made
+        drift = float(np.abs(last - log.paths[i][-1]).max()) if last is not None else 0.0
+        outcome = 'success' if log.success[i] else 'failure'
+        made.append(os.path.join(out_dir, 'plots', f'task{task}_frames.png'))
+        title = f'{dataset} task {task}, episode {i}: {outcome} in {log.length[i]} steps (replay drift {drift:.1e})'
+        plot_frames(made[-1], steps, images, goal, title=title)
     return made
 
 

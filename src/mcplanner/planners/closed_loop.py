@@ -48,6 +48,7 @@ class EpisodeLog:
     success: np.ndarray  # [E] bool, info['success'] at each episode's last step
     length: np.ndarray  # [E] steps taken
     paths: list  # per env: [T, obs_dim] executed observations
+    actions: list  # per env: [T - 1, act_dim] the actions executed between them (replayable: evaluation/frames.py)
     goals: np.ndarray  # [E, obs_dim] each episode's goal observation (info['goal'] at reset)
     first_plan: dict  # for plots: each env's first decision (FIRST_PLAN keys, raw units), [E, ...] arrays
     planner_calls: int
@@ -82,6 +83,7 @@ class _Batch:
         self.active, self.success = np.ones(e, bool), np.zeros(e, bool)
         self.length = np.zeros(e, np.int64)
         self.paths = [[o.copy()] for o in self.obs]
+        self.executed = [[] for _ in envs]
         self.actions, self.warm, self.first_plan = None, None, None
         self.plan_states = None  # [E, H, obs] normalized: the dense plans, for inverse-dynamics actions
         self.step_actions = None  # [E, act] raw: this step's inverse-dynamics actions (state-only methods)
@@ -95,6 +97,7 @@ class _Batch:
         for i, ep in finished.items():
             self.active[i], self.success[i], self.length[i] = False, ep['success'], ep['length']
             self.paths[i] = list(ep['path'])
+            self.executed[i] = list(ep.get('executed', []))  # absent from files of earlier versions
         self.restored = finished
 
     def episode(self, i):
@@ -104,8 +107,13 @@ class _Batch:
             'success': bool(self.success[i]),
             'length': int(self.length[i]),
             'path': np.asarray(self.paths[i]),
+            'executed': self.executed_actions(i),
             **{f'first_{k}': v for k, v in first.items()},
         }
+
+    def executed_actions(self, i):
+        """[T, act] the actions env i executed ([0, 0] before its first step)."""
+        return np.asarray(self.executed[i], np.float32) if self.executed[i] else np.zeros((0, 0), np.float32)
 
     def keep_first_plan(self, live, plan):
         """plan: FIRST_PLAN key -> rows of the live envs; kept for the envs not planned before."""
@@ -134,7 +142,9 @@ class _Batch:
         """Every running env executes action k of its plan (times `gain`, clipped to the action box), or with
         controller 'line' the unit vector toward its target."""
         for i in np.flatnonzero(self.active):
-            ob, _, terminated, truncated, info = self.envs[i].step(self.action(i, k, gain, controller))
+            action = self.action(i, k, gain, controller)
+            ob, _, terminated, truncated, info = self.envs[i].step(action)
+            self.executed[i].append(action)
             self.obs[i] = ob
             self.paths[i].append(ob.copy())
             self.length[i] += 1
@@ -265,9 +275,10 @@ def run_episodes(
         bar.set_postfix(active=int(batch.active.sum()), success=int(batch.success.sum()))
     bar.close()
     paths = [np.asarray(p) for p in batch.paths]
+    actions = [batch.executed_actions(i) for i in range(len(envs))]
     if batch.first_plan is None:  # every episode was restored
         batch.keep_first_plan(np.zeros(0, np.int64), {})
     coarse_used = batch.coarse_decisions / max(batch.decisions, 1)
     return EpisodeLog(
-        batch.success, batch.length, paths, batch.goals, batch.first_plan, calls, plan_seconds, coarse_used
+        batch.success, batch.length, paths, actions, batch.goals, batch.first_plan, calls, plan_seconds, coarse_used
     )
