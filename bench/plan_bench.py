@@ -3,7 +3,11 @@ The planner is timed with the config's planner.endpoint and with both endpoints 
 the two-level decision with and without routing through a 1,024-waypoint graph (edge 4, reach 12), with and
 without line of sight through a support grid.
 
-    python bench/plan_bench.py [--configs cpu paper] [--batch 64] [--out docs/results/plan_bench.json]
+    python bench/plan_bench.py [--configs cpu paper] [--agents point ant] [--batch 64]
+                               [--out docs/results/plan_bench.json]
+
+--agents picks the state and action sizes: point (PointMaze, 2 / 2; rows under the config's name) and ant
+(AntMaze, 29 / 8; rows under NAME_ant), all timed in the same run.
 
 Latency is shape-bound, so networks are freshly initialized (no checkpoint needed). For each network: one query
 and a batch of queries, for one planner call (one level) and for a full two-level decision (coarse + dense), and
@@ -33,25 +37,26 @@ from mcplanner.storage import write_json
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
 from common import fresh_planner, time_calls  # noqa: E402
 
-OBS, ACT = 2, 2
+AGENT_DIMS = {'point': (2, 2), 'ant': (29, 8)}  # (state, action) sizes of PointMaze's and AntMaze's agents
 WAYPOINTS = 1024
 
 
-def bench(name, batch, sampler_steps):
+def bench(name, batch, sampler_steps, agent='point'):
+    obs_dim, act_dim = AGENT_DIMS[agent]
     config = configs.load(name)
-    base = fresh_planner(name, obs_dim=OBS, act_dim=ACT)
+    base = fresh_planner(name, obs_dim=obs_dim, act_dim=act_dim)
     pc, gctm, sigma = base.config, base.model.gctm, base.sigma
     key = jax.random.PRNGKey(0)
     h, n = config.model.horizon, pc.num_candidates
 
     def queries(b):
         r = np.random.default_rng(b)
-        return jnp.asarray(r.normal(size=(b, OBS)), jnp.float32), jnp.asarray(r.normal(size=(b, OBS)), jnp.float32)
+        return tuple(jnp.asarray(r.normal(size=(b, obs_dim)), jnp.float32) for _ in range(2))
 
     # Routing through a 1,024-waypoint graph (shapes are what cost, so random values), and the same with line of
     # sight through a support grid the size of the giant maze's (96 x 72 cells of 0.5; random occupancy).
     r = np.random.default_rng(7)
-    pts = jnp.asarray(r.normal(size=(WAYPOINTS, OBS)), jnp.float32)
+    pts = jnp.asarray(r.normal(size=(WAYPOINTS, obs_dim)), jnp.float32)
     graph = jnp.asarray(r.uniform(0, 100, size=(WAYPOINTS, WAYPOINTS)), jnp.float32)
     sight = sight_lib.Sight(
         jnp.asarray(r.uniform(size=(96, 72)) < 0.6),
@@ -83,7 +88,8 @@ def bench(name, batch, sampler_steps):
             fns[f'decision_{label}_b{b}'] = functools.partial(
                 lambda p, s, g, tg: decide(p, s, g, key, to_goal=tg).dense.actions, planner, s, g, to_goal
             )
-        x1 = jnp.repeat(linear_prior(s, g, h, ACT), n, axis=0) + sigma * jax.random.normal(key, (b * n, h, OBS + ACT))
+        latent = sigma * jax.random.normal(key, (b * n, h, obs_dim + act_dim))
+        x1 = jnp.repeat(linear_prior(s, g, h, act_dim), n, axis=0) + latent
         cond = jnp.repeat(condition(s, g, stride), n, axis=0)
         sampler = jax.jit(lambda x, c: euler_sample(gctm.denoiser(base.params, c), x, sampler_steps))
         fns[f'sampler{sampler_steps}_b{b}'] = lambda x1=x1, cond=cond, f=sampler: f(x1, cond)
@@ -91,6 +97,8 @@ def bench(name, batch, sampler_steps):
     ms = {k: 1000 * v for k, v in seconds.items()}
     return {
         'config': name,
+        'agent': agent,
+        'state_action_dims': [obs_dim, act_dim],
         'num_candidates': n,
         'coarse_times': len(pc.coarse_times),
         'refine_steps': pc.refine_steps,
@@ -115,15 +123,21 @@ def bench(name, batch, sampler_steps):
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--configs', nargs='+', default=['cpu', 'paper'])
+    p.add_argument('--agents', nargs='+', default=['point'], choices=sorted(AGENT_DIMS))
     p.add_argument('--batch', type=int, default=64)
     p.add_argument('--sampler-steps', type=int, default=100)
     p.add_argument('--out', default=None)
     args = p.parse_args()
     t0 = time.time()
-    rows = {name: bench(name, args.batch, args.sampler_steps) for name in args.configs}
+    rows = {
+        name if agent == 'point' else f'{name}_{agent}': bench(name, args.batch, args.sampler_steps, agent)
+        for name in args.configs
+        for agent in args.agents
+    }
     for r in rows.values():
         print(
-            f'{r["config"]:6s} MCPlanner call ({r["endpoint"]}) {r["latency_ms_single_query"]:7.2f} ms (1 query), '
+            f'{r["config"]:6s} {r["agent"]:5s} MCPlanner call ({r["endpoint"]}) '
+            f'{r["latency_ms_single_query"]:7.2f} ms (1 query), '
             f'{r["per_query_ms_batched"]:6.2f} ms/query batched x{r["batch"]}; without subgoal decoding '
             f'{r["latency_ms_plan_only_single_query"]:7.2f} ms; scored on the chain / jump '
             f'{r["latency_ms_chain_single_query"]:7.2f} / {r["latency_ms_jump_single_query"]:7.2f} ms; two-level '

@@ -1,6 +1,7 @@
 """The closed loop counts success as the env reports it; the evaluation protocol and report on a tiny run."""
 
 import dataclasses
+import functools
 import json
 import os
 
@@ -402,3 +403,38 @@ def test_results_rows_name_the_routing_features_they_planned_with():
     assert '| cube | single-play-v0 | 40 ±2 | 2 x 5 x 50 | 1024 waypoints, graph 8, step unit | 45 | 72 (SAW) |' in (
         results_table([row])
     )
+
+
+def test_large_envs_run_in_waves_whose_episodes_keep_the_protocols_order(tiny_run, tmp_path, monkeypatch):
+    """Five episodes in waves of at most 2 envs (MAX_ENVS): each wave's envs are made when it starts, the merged
+    log lists the episodes in the protocol's order, and the progress store numbers them from the first episode,
+    so that the same evaluation again steps no env."""
+    from mcplanner.evaluation import protocol
+
+    trained = load_trained(tiny_run)
+    monkeypatch.setattr(closed_loop, 'decide', _fake_decide(trained.config.model.horizon))
+    scripts = [(3, 20), (None, 12), (7, 20), (None, 9), (5, 20)]
+    made = []
+
+    class ClosableEnv(ScriptedEnv):
+        def close(self):
+            self.closed = True
+
+    def make_env(dataset):
+        made.append(ClosableEnv(*scripts[len(made) % len(scripts)]))
+        return made[-1]
+
+    monkeypatch.setattr(protocol, 'make_eval_env', make_env)
+    monkeypatch.setattr(protocol, 'MAX_ENVS', {'manipspace': 2})
+    run = functools.partial(protocol.run_planned_episodes, make_planner(trained), trained, seed=0, max_steps=20)
+    store = progress.EpisodeStore(str(tmp_path / 'episodes.npz'), every_s=0.0)
+    log = protocol.run_in_waves(run, 'cube-single-play-v0', [{}] * 5, store, False, 'model')
+    np.testing.assert_array_equal(log.success, [True, False, True, False, True])
+    np.testing.assert_array_equal(log.length, [3, 12, 7, 9, 5])
+    assert len(made) == 5 and all(env.closed for env in made) and sorted(store.episodes) == [0, 1, 2, 3, 4]
+    assert log.first_plan['dense_actions'].shape[0] == 5 and log.planner_calls > 0
+
+    again = protocol.run_in_waves(run, 'cube-single-play-v0', [{}] * 5, store, False, 'model')
+    assert not any(hasattr(env, 'actions') for env in made[5:])  # every episode read back, none stepped
+    np.testing.assert_array_equal(again.length, log.length)
+    np.testing.assert_array_equal(again.success, log.success)

@@ -1,8 +1,11 @@
 """OGBench's evaluation protocol: tasks 1-5, `episodes_per_task` episodes each, success as the env reports it,
 the env's own time limit; all episodes of all tasks run as one batch of envs (split over a device mesh, with
-finished episodes kept on disk for a resumed evaluation: evaluation/progress.py)."""
+finished episodes kept on disk for a resumed evaluation: evaluation/progress.py), or, where the envs are large,
+as consecutive waves of at most MAX_ENVS[family] envs."""
 
 import dataclasses
+import functools
+import gc
 import os
 import time
 
@@ -13,8 +16,13 @@ import numpy as np
 from mcplanner.data.registry import MAZE_FAMILIES, get_spec
 from mcplanner.errors import UserError
 from mcplanner.evaluation import progress
-from mcplanner.planners.closed_loop import run_episodes
+from mcplanner.planners.closed_loop import EpisodeLog, run_episodes
 from mcplanner.planners.planner import make_planner
+
+# Envs stepped together at most, per dataset family (absent: all of the protocol's episodes at once). A manipspace
+# env holds about 170 MB (its MuJoCo model and dm_control's MJCF tree), so the protocol's 250 at once need 42 GB;
+# waves of 50 keep an evaluation under 10 GB.
+MAX_ENVS = {'manipspace': 50}
 
 
 def percent(x):
@@ -34,12 +42,24 @@ def make_eval_env(dataset, **make_kwargs):
 
 
 def run_planned_episodes(
-    planner, trained, envs, resets, seed, max_steps, show_progress=True, controller='model', mesh=None, store=None
+    planner,
+    trained,
+    envs,
+    resets,
+    seed,
+    max_steps,
+    show_progress=True,
+    controller='model',
+    mesh=None,
+    store=None,
+    wave=0,
 ):
     """`planner` in closed loop on `envs` (reset with `resets`); closes the envs and returns the EpisodeLog.
-    `store` (progress.EpisodeStore): its episodes are not run again, and each episode that ends is added."""
-    np.random.seed(seed)  # the maze env draws its start/goal noise from numpy's global RNG
+    `store` (progress.EpisodeStore, or a wave's view of one): its episodes are not run again, and each episode
+    that ends is added. `wave` > 0 draws the numpy and planner randomness of that wave (wave 0: the seed's own)."""
+    np.random.seed(seed if wave == 0 else [seed, wave])  # the maze env draws its start/goal noise from numpy's RNG
     key = jax.random.PRNGKey(seed)
+    key = key if wave == 0 else jax.random.fold_in(key, wave)
     log = run_episodes(
         envs,
         resets,
@@ -78,6 +98,55 @@ def protocol_episodes(dataset, tasks, episodes_per_task, seed):
     return envs, list(resets), np.asarray(task_of)
 
 
+class _WaveStore:
+    """A wave's view of an EpisodeStore: the wave's envs are numbered from 0, the store's from the protocol's
+    first episode."""
+
+    def __init__(self, store, offset, size):
+        self.store, self.offset = store, offset
+        self.episodes = {i - offset: ep for i, ep in store.episodes.items() if offset <= i < offset + size}
+
+    def add(self, records):
+        self.store.add({i + self.offset: ep for i, ep in records.items()})
+
+    def flush(self):
+        self.store.flush()
+
+
+def merge_logs(logs):
+    """One EpisodeLog of consecutive waves' logs, in the waves' order (coarse_used: the waves' fractions weighted
+    by their episodes, since a log keeps no decision count)."""
+    if len(logs) == 1:
+        return logs[0]
+    weights = np.asarray([len(g.success) for g in logs], np.float64)
+    return EpisodeLog(
+        success=np.concatenate([g.success for g in logs]),
+        length=np.concatenate([g.length for g in logs]),
+        paths=[p for g in logs for p in g.paths],
+        actions=[a for g in logs for a in g.actions],
+        goals=np.concatenate([g.goals for g in logs]),
+        first_plan={k: np.concatenate([g.first_plan[k] for g in logs]) for k in logs[0].first_plan},
+        planner_calls=sum(g.planner_calls for g in logs),
+        plan_seconds=sum(g.plan_seconds for g in logs),
+        coarse_used=float(np.average([g.coarse_used for g in logs], weights=weights)),
+    )
+
+
+def run_in_waves(run, dataset, resets, store, show_progress, controller):
+    """`run(envs, resets, show_progress=, controller=, store=, wave=)` (run_planned_episodes with its planner bound)
+    on the protocol's episodes, in waves of at most MAX_ENVS[family] envs, each wave's envs made and closed by it."""
+    size = MAX_ENVS.get(get_spec(dataset).family, len(resets)) or len(resets)
+    logs = []
+    for wave, start in enumerate(range(0, len(resets), size)):
+        part = resets[start : start + size]
+        view = None if store is None else _WaveStore(store, start, len(part))
+        envs = [make_eval_env(dataset) for _ in part]
+        logs.append(run(envs, part, show_progress=show_progress, controller=controller, store=view, wave=wave))
+        del envs  # closed by `run`; freed before the next wave's are made, so that two waves never coexist
+        gc.collect()
+    return merge_logs(logs)
+
+
 def evaluate(
     trained,
     tasks,
@@ -98,7 +167,8 @@ def evaluate(
     t0 = time.time()  # the minutes include building the routing layer
     config = config or trained.config
     planner = make_planner(trained, config)
-    envs, resets, task_of = protocol_episodes(trained.dataset, tasks, episodes_per_task, seed)
+    resets, task_of = zip(*protocol_resets(tasks, episodes_per_task, seed), strict=True)
+    resets, task_of = list(resets), np.asarray(task_of)
     limit = get_spec(trained.dataset).eval_max_steps
     store = None
     if progress_dir is not None:
@@ -114,12 +184,13 @@ def evaluate(
         )
         store = progress.EpisodeStore(os.path.join(progress_dir, f'episodes_{name}.npz'))
     resumed = 0 if store is None else len(store.episodes)
-    log = run_planned_episodes(planner, trained, envs, resets, seed, limit, show_progress, controller, mesh, store)
+    run = functools.partial(run_planned_episodes, planner, trained, seed=seed, max_steps=limit, mesh=mesh)
+    log = run_in_waves(run, trained.dataset, resets, store, show_progress, controller)
     per_task = {f'task{t}': percent(100.0 * log.success[task_of == t].mean()) for t in tasks}
     result = {
         'per_task_success': per_task,
         'overall_success': percent(np.mean(list(per_task.values()))),
-        'episodes': len(envs),
+        'episodes': len(resets),
         'eval_minutes': (time.time() - t0) / 60,
         'planner_calls': log.planner_calls,
         'plan_seconds': log.plan_seconds,
