@@ -21,7 +21,7 @@ from mcplanner.planners.planner import make_planner
 
 # Envs stepped together at most, per dataset family (absent: all of the protocol's episodes at once). A manipspace
 # env holds about 170 MB (its MuJoCo model and dm_control's MJCF tree), so the protocol's 250 at once need 42 GB;
-# waves of 50 keep an evaluation under 10 GB.
+# in waves of 50, a cube-single evaluation peaked at about 11 GB.
 MAX_ENVS = {'manipspace': 50}
 
 
