@@ -91,11 +91,16 @@ def protocol_resets(tasks, episodes_per_task, seed):
     ]
 
 
+def protocol_order(tasks, episodes_per_task, seed):
+    """(reset kwargs [E], task of each [E] array) of OGBench's protocol, in the evaluation's order."""
+    resets, task_of = zip(*protocol_resets(tasks, episodes_per_task, seed), strict=True)
+    return list(resets), np.asarray(task_of)
+
+
 def protocol_episodes(dataset, tasks, episodes_per_task, seed):
     """(envs, reset kwargs, task of each) of OGBench's protocol: every episode of every task, one env each."""
-    resets, task_of = zip(*protocol_resets(tasks, episodes_per_task, seed), strict=True)
-    envs = [make_eval_env(dataset) for _ in resets]
-    return envs, list(resets), np.asarray(task_of)
+    resets, task_of = protocol_order(tasks, episodes_per_task, seed)
+    return [make_eval_env(dataset) for _ in resets], resets, task_of
 
 
 class _WaveStore:
@@ -167,8 +172,7 @@ def evaluate(
     t0 = time.time()  # the minutes include building the routing layer
     config = config or trained.config
     planner = make_planner(trained, config)
-    resets, task_of = zip(*protocol_resets(tasks, episodes_per_task, seed), strict=True)
-    resets, task_of = list(resets), np.asarray(task_of)
+    resets, task_of = protocol_order(tasks, episodes_per_task, seed)
     limit = get_spec(trained.dataset).eval_max_steps
     store = None
     if progress_dir is not None:
