@@ -122,6 +122,29 @@ def validation_queries(trained, windows, stride, q):
     return b, x1, condition(s, g, jnp.full(q, stride))
 
 
+def validation_plans(trained, dataset_dir, q):
+    """What plan_validity and object_validity compare, on the q queries of validation_queries at each stride:
+    yields (stride, windows batch, source, states [q, H, obs], actions [q, H, act]) in raw units for the data,
+    the straight-line prior, the one-step map G(x1, 1, 0), the two-step chain G(G(x1, 1, 0.2), 0.2, 0) and 20
+    Euler steps of the FM denoiser."""
+    from mcplanner.methods.flow_matching import euler_sample
+
+    norm, windows, one = trained.normalizer, validation_windows(trained, dataset_dir), jnp.ones(q)
+    for stride in windows.strides:
+        b, x1, c = validation_queries(trained, windows, stride, q)
+        G = lambda x, t, u, c=c: trained.gctm.G(trained.params, x, t * one, u * one, c)  # noqa: E731
+        plans = {
+            'data': np.concatenate([b.states, b.actions], -1),
+            'prior': x1,
+            'G(x1,1,0)': G(x1, 1.0, 0.0),
+            'two-step chain': G(G(x1, 1.0, 0.2), 0.2, 0.0),
+            'FM Euler 20': euler_sample(trained.gctm.denoiser(trained.params, c), x1, 20),
+        }
+        for name, v in plans.items():
+            states, actions = np.split(np.asarray(v), [trained.obs_dim], axis=-1)
+            yield stride, b, name, norm.denorm_obs(states), norm.denorm_act(actions)
+
+
 def run_parser(doc, overrides=False, many=False, checkpoint_required=True):
     """The arguments every bench on trained runs shares: --checkpoint RUN (several with `many`: one per training
     seed), --out JSON (and --set overrides)."""
@@ -132,6 +155,14 @@ def run_parser(doc, overrides=False, many=False, checkpoint_required=True):
     p.add_argument('--out', default=None, help='JSON path')
     if overrides:
         p.add_argument('--set', action='append', default=[], metavar='SECTION.KEY=VALUE', help='planner.*, routing.*')
+    return p
+
+
+def validation_parser(doc, queries=128):
+    """run_parser's arguments and the validation benches' own: --queries per stride, --dataset-dir."""
+    p = run_parser(doc)
+    p.add_argument('--queries', type=int, default=queries)
+    p.add_argument('--dataset-dir', default=None, help='default: the folder the run trained from')
     return p
 
 

@@ -25,13 +25,11 @@ from mcplanner.training.components import load_trained
 TIMES = (0.3, 0.6, 0.8, 0.9, 0.95, 0.98, 1.0)
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
-from common import run_parser  # noqa: E402
+from common import validation_parser  # noqa: E402
 
 
 def main():
-    p = run_parser(__doc__)
-    p.add_argument('--queries', type=int, default=512)
-    p.add_argument('--dataset-dir', default=None, help='default: the folder the run trained from')
+    p = validation_parser(__doc__, queries=512)
     args = p.parse_args()
     tm = load_trained(args.checkpoint)
     _, val = files.load_pair(tm.dataset, args.dataset_dir or tm.dataset_dir)

@@ -13,65 +13,45 @@ the mean norm where the actions zig-zag, as the data's noisy expert does.
 
 import sys
 
-import jax.numpy as jnp
 import numpy as np
 
 from mcplanner import hardware
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.evaluation.protocol import make_eval_env
-from mcplanner.methods.flow_matching import euler_sample
 from mcplanner.storage import write_json
 from mcplanner.training.components import load_trained
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
-from common import run_parser, validation_queries, validation_windows  # noqa: E402
+from common import validation_parser, validation_plans  # noqa: E402
 
 REPLAN = 8  # the planner's default replanning interval (planner.replan_every)
 
 
 def main():
-    p = run_parser(__doc__)
-    p.add_argument('--queries', type=int, default=128)
-    p.add_argument('--dataset-dir', default=None, help='default: the folder the run trained from')
+    p = validation_parser(__doc__)
     args = p.parse_args()
     tm = load_trained(args.checkpoint)
     env = make_eval_env(tm.dataset)
     geo = MazeGeometry.from_env(env)
     env.close()
-    norm = tm.normalizer
     q = args.queries
-    ws = validation_windows(tm, args.dataset_dir)
-    one = jnp.ones(q)
     rows = {}
-    for stride in ws.strides:
-        b, x1, c = validation_queries(tm, ws, stride, q)
-        G = lambda x, t, u, c=c: tm.gctm.G(tm.params, x, t * one, u * one, c)  # noqa: E731
-        plans = {
-            'data': b.states,
-            'prior': x1,
-            'G(x1,1,0)': G(x1, 1.0, 0.0),
-            'two-step chain': G(G(x1, 1.0, 0.2), 0.2, 0.0),
-            'FM Euler 20': euler_sample(tm.gctm.denoiser(tm.params, c), x1, 20),
+    for stride, _, name, states, acts in validation_plans(tm, args.dataset_dir, q):
+        walls = geo.in_wall(states)
+        row = rows.setdefault(stride, {})[name] = {
+            'keyframes_in_walls': float(walls.mean()),
+            'plans_touching_walls': float(walls.any(1).mean()),
+            'mean_action_norm': float(np.linalg.norm(acts, axis=-1).mean()),
         }
-        rows[stride] = {}
-        for name, v in plans.items():
-            xy = norm.denorm_obs(np.asarray(v)[..., : tm.obs_dim])
-            walls = geo.in_wall(xy)
-            acts = norm.denorm_act(np.asarray(b.actions if name == 'data' else np.asarray(v)[..., tm.obs_dim :]))
-            rows[stride][name] = {
-                'keyframes_in_walls': float(walls.mean()),
-                'plans_touching_walls': float(walls.any(1).mean()),
-                'mean_action_norm': float(np.linalg.norm(acts, axis=-1).mean()),
-            }
-            if stride == 1:
-                net = np.linalg.norm(acts[:, :REPLAN].mean(1), axis=-1).mean()
-                rows[stride][name][f'net_action_norm_first_{REPLAN}'] = float(net)
+        if stride == 1:
+            row[f'net_action_norm_first_{REPLAN}'] = float(np.linalg.norm(acts[:, :REPLAN].mean(1), axis=-1).mean())
+    for stride, by_name in rows.items():
         print(
             f'stride {stride:2d}: '
             + '  '.join(
                 f'{k} {100 * r["keyframes_in_walls"]:.0f}%/{100 * r["plans_touching_walls"]:.0f}%'
                 f' |a| {r["mean_action_norm"]:.2f}'
-                for k, r in rows[stride].items()
+                for k, r in by_name.items()
             )
         )
     print('(keyframes in walls / plans touching a wall, mean action norm)')

@@ -11,6 +11,7 @@ success threshold (0.04 for cubes, drawer and window; a button must be in its go
 import numpy as np
 
 PROPRIO = 19
+EFFECTOR = slice(12, 15)  # the effector's scaled xyz inside the arm's 19 dims
 CUBE = 9  # xyz, quaternion, yaw cos and sin
 BUTTON = 4  # one-hot state (2), position, velocity
 XYZ_SCALE, DRAWER_SCALE, WINDOW_SCALE = 10.0, 18.0, 15.0
@@ -41,6 +42,19 @@ def layout(env_name):
 def state_dim(env_name):
     cubes, buttons, fixtures = layout(env_name)
     return PROPRIO + CUBE * cubes + BUTTON * buttons + (4 if fixtures else 0)
+
+
+def cube_xyz(env_name, states):
+    """Each cube's position in metres (offset from the table's centre): states [..., D] -> [..., cubes, 3]."""
+    cubes = layout(env_name)[0]
+    states = np.asarray(states, np.float64)
+    at = [PROPRIO + CUBE * i + j for i in range(cubes) for j in range(3)]
+    return states[..., at].reshape(states.shape[:-1] + (cubes, 3)) / XYZ_SCALE
+
+
+def effector_xyz(states):
+    """The effector's position in metres, on the cubes' scale: states [..., D] -> [..., 3]."""
+    return np.asarray(states, np.float64)[..., EFFECTOR] / XYZ_SCALE
 
 
 def object_errors(env_name, states, goal):

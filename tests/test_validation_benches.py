@@ -1,0 +1,60 @@
+"""The validation benches: the plans they compare (bench/common.validation_plans) and bench/object_validity.py's
+cube measures, exactly, on cube-single plans whose answers are known."""
+
+import os
+import sys
+
+import numpy as np
+
+from mcplanner.data import objects
+from mcplanner.training.components import load_trained
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'bench'))
+from common import validation_plans, validation_windows  # noqa: E402
+from object_validity import cube_validity  # noqa: E402
+
+CUBE = slice(19, 22)
+
+
+def _plan(cube_m, effector_m):
+    """[H, 28] cube-single states with the cube's and the effector's xyz given in metres (stored x 10)."""
+    s = np.zeros((len(cube_m), 28))
+    s[:, CUBE], s[:, objects.EFFECTOR] = 10 * np.asarray(cube_m), 10 * np.asarray(effector_m)
+    return s
+
+
+def test_positions_are_read_in_metres():
+    s = _plan([[0.1, -0.2, 0.02]], [[0.0, 0.3, 0.25]])
+    np.testing.assert_allclose(objects.cube_xyz('cube-single-v0', s), [[[0.1, -0.2, 0.02]]])
+    np.testing.assert_allclose(objects.effector_xyz(s), [[0.0, 0.3, 0.25]])
+    assert objects.cube_xyz('cube-double-v0', np.zeros((5, 37))).shape == (5, 2, 3)
+
+
+def test_a_carried_cube_is_valid_and_a_sliding_one_is_not():
+    path = np.linspace(0, 0.2, 4)[:, None] * [1, 0, 0] + [0, 0, 0.02]  # 4 keyframes, 6.7 cm apart
+    carried = _plan(path, path + [0, 0, 0.01])  # the effector 1 cm above the cube throughout
+    sliding = _plan(path, np.tile([0, 0.3, 0.3], (4, 1)))  # the effector ~40 cm away
+    sunk = _plan(np.tile([0, 0, 0.005], (4, 1)), np.tile([0, 0.3, 0.3], (4, 1)))  # resting half in the table
+    states = np.stack([carried, sliding, sunk])
+    start = goal = _plan([[0, 0, 0.02]], [[0, 0, 0.03]])[0]
+    m = cube_validity('cube-single-v0', states, np.stack([start] * 3), np.stack([goal] * 3))
+    assert m['unheld_moves'] == 1 / 3  # the sliding plan's 3 pairs of 9; carried and sunk cubes do not slide
+    assert m['in_table'] == 4 / 12  # the sunk plan's 4 keyframes
+    np.testing.assert_allclose(m['start_error_m'], 0.015 / 3)  # only the sunk cube starts off (1.5 cm down)
+    np.testing.assert_allclose(m['end_error_m'], (0.2 + 0.2 + 0.015) / 3)
+    # the carried plan's effector starts where the start's is (3 cm up); the other two ~40 cm from it
+    np.testing.assert_allclose(m['effector_start_error_m'], 2 * np.linalg.norm([0, 0.3, 0.27]) / 3)
+
+
+def test_every_source_at_every_stride_in_raw_units(tiny_run):
+    tm = load_trained(tiny_run)
+    rows = list(validation_plans(tm, None, 3))
+    sources = ['data', 'prior', 'G(x1,1,0)', 'two-step chain', 'FM Euler 20']
+    assert [(r[0], r[2]) for r in rows] == [(k, n) for k in validation_windows(tm).strides for n in sources]
+    h = tm.config.model.horizon
+    for stride, batch, name, states, actions in rows:
+        assert states.shape == (3, h, tm.obs_dim) and actions.shape == (3, h, tm.act_dim)
+        assert (batch.stride == stride).all()
+        if name == 'data':  # the windows themselves, back in raw units
+            np.testing.assert_allclose(states, tm.normalizer.denorm_obs(batch.states), rtol=1e-6)
+            np.testing.assert_allclose(actions, tm.normalizer.denorm_act(batch.actions), rtol=1e-6)
