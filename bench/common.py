@@ -159,8 +159,10 @@ def run_parser(doc, overrides=False, many=False, checkpoint_required=True):
 
 
 def validation_parser(doc, queries=128):
-    """run_parser's arguments and the validation benches' own: --queries per stride, --dataset-dir."""
+    """run_parser's arguments and the validation benches' own: --step (a kept checkpoint; default the last),
+    --queries per stride, --dataset-dir."""
     p = run_parser(doc)
+    p.add_argument('--step', type=int, default=None, help='the checkpoint step to load (default: the last)')
     p.add_argument('--queries', type=int, default=queries)
     p.add_argument('--dataset-dir', default=None, help='default: the folder the run trained from')
     return p

@@ -31,7 +31,7 @@ from common import validation_parser  # noqa: E402
 def main():
     p = validation_parser(__doc__, queries=512)
     args = p.parse_args()
-    tm = load_trained(args.checkpoint)
+    tm = load_trained(args.checkpoint, args.step)
     _, val = files.load_pair(tm.dataset, args.dataset_dir or tm.dataset_dir)
     cfg = tm.config.model
     sampler = WindowSampler(

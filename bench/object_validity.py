@@ -50,7 +50,7 @@ def cube_validity(env_name, states, start, goal):
 def main():
     p = validation_parser(__doc__)
     args = p.parse_args()
-    tm = load_trained(args.checkpoint)
+    tm = load_trained(args.checkpoint, args.step)
     env_name = get_spec(tm.dataset).env_name  # cube-single-play-v0 -> cube-single-v0
     if objects.layout(env_name)[0] == 0:
         raise UserError(f'{tm.dataset} has no cubes; this bench measures cube plans (cube-single, cube-double, ...)')

@@ -30,7 +30,7 @@ REPLAN = 8  # the planner's default replanning interval (planner.replan_every)
 def main():
     p = validation_parser(__doc__)
     args = p.parse_args()
-    tm = load_trained(args.checkpoint)
+    tm = load_trained(args.checkpoint, args.step)
     env = make_eval_env(tm.dataset)
     geo = MazeGeometry.from_env(env)
     env.close()

@@ -62,6 +62,16 @@ def test_object_errors_are_metres_and_wrong_buttons():
         objects.object_errors('scene-v0', np.zeros((1, 28)), np.zeros(28))
 
 
+def test_an_episode_moved_an_object_where_its_distance_to_the_goal_changed():
+    errors = {'cube 1': np.array([0.2, 0.2, 0.195, 0.2]), 'cube 2': np.array([0.3, 0.25, 0.1, 0.12])}
+    errors['buttons'] = np.array([3.0, 3.0, 2.0, 3.0])
+    assert objects.episode_progress(errors) == {
+        'cube 1': (False, 0.195),  # 5 mm of jitter is not a move
+        'cube 2': (True, 0.1),
+        'buttons': (True, 2.0),  # one button changed, even if it changed back
+    }
+
+
 def test_step_pairs_move_over_all_dims_without_a_maze():
     a = np.zeros((4, 3), np.float32)
     b = np.array([[0, 0, 5], [0, 0, 0.1], [1, 0, 0], [0, 0, 4]], np.float32)
@@ -101,6 +111,8 @@ def test_cube_trains_evaluates_and_draws_without_reading_xy(tmp_path, monkeypatc
     assert result['runs'][0]['episode_length'][0] <= 200  # cube-single's evaluation time limit
     assert os.path.getsize(os.path.join(out, 'plots', 'task1_objects.png')) > 0
     assert os.path.getsize(os.path.join(out, 'plots', 'task1_frames.png')) > 0  # rendered offscreen (EGL)
+    cube = result['runs'][0]['object_progress']['task1']['cube 1']
+    assert cube['moved'] in (0.0, 1.0) and 0 < cube['closest_mean'] < 1  # one episode; metres on a ~0.6 m table
     assert main([*args[:-1], '--set', 'routing.avoid_jumps=true']) == 2
     assert 'routing.avoid_jumps' in capsys.readouterr().err
 

@@ -16,6 +16,7 @@ CUBE = 9  # xyz, quaternion, yaw cos and sin
 BUTTON = 4  # one-hot state (2), position, velocity
 XYZ_SCALE, DRAWER_SCALE, WINDOW_SCALE = 10.0, 18.0, 15.0
 THRESHOLD = 0.04  # metres: what the env calls success for a cube, the drawer and the window
+MOVED = 0.01  # metres an object's distance to its goal must change by for an episode to have moved it
 
 # env name stem -> (cubes, buttons, drawer and window)
 SCENES = {
@@ -77,4 +78,14 @@ def object_errors(env_name, states, goal):
         rest = first + BUTTON * buttons
         out['drawer'] = np.abs(states[:, rest] - goal[rest]) / DRAWER_SCALE
         out['window'] = np.abs(states[:, rest + 2] - goal[rest + 2]) / WINDOW_SCALE
+    return out
+
+
+def episode_progress(errors):
+    """One episode's object_errors -> {label: (moved, closest)}: whether the object's distance to its goal ever
+    left its start value by more than MOVED (buttons: by one button), and the smallest it reached."""
+    out = {}
+    for label, e in errors.items():
+        moved = np.abs(e - e[0]).max() > (0.5 if label == 'buttons' else MOVED)
+        out[label] = (bool(moved), float(e.min()))
     return out

@@ -81,6 +81,8 @@ def evaluate_runs(
         result['train_seed'] = trained.config.train.seed
         result['train_minutes'] = train_minutes(workdir)
         result['checkpoint_step'] = trained.step
+        if not has_maze(trained.dataset):
+            result['object_progress'] = object_progress(trained.dataset, tasks, log, task_of)
         runs.append(result)
         if w_idx == 0:
             if has_maze(trained.dataset):
@@ -136,6 +138,24 @@ def object_plots(out_dir, dataset, tasks, log, task_of):
         made.append(os.path.join(out_dir, 'plots', f'task{task}_objects.png'))
         plot_object_errors(made[-1], episodes, log.success[rows], objects.THRESHOLD, title=f'{dataset} task {task}')
     return made
+
+
+def object_progress(dataset, tasks, log, task_of):
+    """Per manipulation task and object: the share of episodes that moved it and its mean closest distance to the
+    goal (metres; buttons: how many are wrong), data/objects.episode_progress: what a row at 0% still shows."""
+    env_name = get_spec(dataset).env_name
+    out = {}
+    for task in tasks:
+        rows = np.flatnonzero(task_of == task)
+        episodes = [objects.episode_progress(objects.object_errors(env_name, log.paths[r], log.goals[r])) for r in rows]
+        out[f'task{task}'] = {
+            label: {
+                'moved': float(np.mean([e[label][0] for e in episodes])),
+                'closest_mean': float(np.mean([e[label][1] for e in episodes])),
+            }
+            for label in episodes[0]
+        }
+    return out
 
 
 def frame_plots(out_dir, dataset, tasks, log, resets):
