@@ -67,9 +67,9 @@ def object_errors(env_name, states, goal):
     if states.shape[-1] != state_dim(env_name):
         raise ValueError(f'{env_name} states have {state_dim(env_name)} dims, got {states.shape[-1]}')
     out = {}
+    cube_errors = np.linalg.norm(cube_xyz(env_name, states) - cube_xyz(env_name, goal), axis=-1)  # [T, cubes]
     for i in range(cubes):
-        at = slice(PROPRIO + CUBE * i, PROPRIO + CUBE * i + 3)
-        out[f'cube {i + 1}'] = np.linalg.norm(states[:, at] - goal[at], axis=1) / XYZ_SCALE
+        out[f'cube {i + 1}'] = cube_errors[:, i]
     first = PROPRIO + CUBE * cubes
     if buttons:
         on = lambda x: x[..., [first + BUTTON * j + 1 for j in range(buttons)]] > 0.5  # noqa: E731  one-hot slot 1
