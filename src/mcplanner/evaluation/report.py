@@ -82,13 +82,14 @@ def evaluate_runs(
         result['train_minutes'] = train_minutes(workdir)
         result['checkpoint_step'] = trained.step
         if not has_maze(trained.dataset):
-            result['object_progress'] = object_progress(trained.dataset, tasks, log, task_of)
+            errors = task_object_errors(trained.dataset, tasks, log, task_of)
+            result['object_progress'] = object_progress(errors)
         runs.append(result)
         if w_idx == 0:
             if has_maze(trained.dataset):
                 plots_made += maze_plots(out_dir, trained.dataset, tasks, log, task_of)
             else:
-                plots_made += object_plots(out_dir, trained.dataset, tasks, log, task_of)
+                plots_made += object_plots(out_dir, trained.dataset, errors, log, task_of)
                 plots_made += frame_plots(
                     out_dir, trained.dataset, tasks, log, protocol_resets(tasks, episodes_per_task, eval_seed)
                 )
@@ -128,32 +129,40 @@ def maze_plots(out_dir, dataset, tasks, log, task_of):
     return made
 
 
-def object_plots(out_dir, dataset, tasks, log, task_of):
-    """Per manipulation task: every episode's object-to-goal distances over time. Returns the PNG paths."""
+def task_object_errors(dataset, tasks, log, task_of):
+    """{task: [each of its episodes' object_errors]} (data/objects.py), what the object plots and object_progress
+    both read."""
     env_name = get_spec(dataset).env_name
+    return {
+        task: [objects.object_errors(env_name, log.paths[r], log.goals[r]) for r in np.flatnonzero(task_of == task)]
+        for task in tasks
+    }
+
+
+def object_plots(out_dir, dataset, errors, log, task_of):
+    """Per manipulation task: every episode's object-to-goal distances over time (`errors`: task_object_errors).
+    Returns the PNG paths."""
     made = []
-    for task in tasks:
-        rows = np.flatnonzero(task_of == task)
-        episodes = [objects.object_errors(env_name, log.paths[r], log.goals[r]) for r in rows]
+    for task, episodes in errors.items():
         made.append(os.path.join(out_dir, 'plots', f'task{task}_objects.png'))
-        plot_object_errors(made[-1], episodes, log.success[rows], objects.THRESHOLD, title=f'{dataset} task {task}')
+        success = log.success[task_of == task]
+        plot_object_errors(made[-1], episodes, success, objects.THRESHOLD, title=f'{dataset} task {task}')
     return made
 
 
-def object_progress(dataset, tasks, log, task_of):
-    """Per manipulation task and object: the share of episodes that moved it and its mean closest distance to the
-    goal (metres; buttons: how many are wrong), data/objects.episode_progress: what a row at 0% still shows."""
-    env_name = get_spec(dataset).env_name
+def object_progress(errors):
+    """Per manipulation task and object (`errors`: task_object_errors): the share of episodes that moved it and its
+    mean closest distance to the goal (metres; buttons: how many are wrong), data/objects.episode_progress: what a
+    row at 0% still shows."""
     out = {}
-    for task in tasks:
-        rows = np.flatnonzero(task_of == task)
-        episodes = [objects.episode_progress(objects.object_errors(env_name, log.paths[r], log.goals[r])) for r in rows]
+    for task, episodes in errors.items():
+        progress = [objects.episode_progress(e) for e in episodes]
         out[f'task{task}'] = {
             label: {
-                'moved': float(np.mean([e[label][0] for e in episodes])),
-                'closest_mean': float(np.mean([e[label][1] for e in episodes])),
+                'moved': float(np.mean([e[label][0] for e in progress])),
+                'closest_mean': float(np.mean([e[label][1] for e in progress])),
             }
-            for label in episodes[0]
+            for label in progress[0]
         }
     return out
 
