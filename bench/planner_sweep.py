@@ -1,25 +1,30 @@
 """Closed-loop success as a function of the planner's N (candidates), K (coarse times), r (refinement steps) and,
 with `--axes replan_every`, the environment steps between decisions.
 
-    python bench/planner_sweep.py --checkpoint RUN [RUN ...] [--episodes 10] [--axes ...] [--out docs/results/X.json]
+    python bench/planner_sweep.py --checkpoint RUN [RUN ...] [--episodes 10] [--axes ...] [--planning paper]
+                                  [--out docs/results/X.json]
 
-One axis at a time around the planner and routing the first run trained with (plus any --set): N in 1 4 16 32, K
+One axis at a time around the planner and routing the first run trained with (with `--planning paper`: the paper's
+Alg. 2 without routing, as `mcplanner eval --planning paper` plans; plus any --set): N in 1 4 16 32, K
 in 2 5 10, r in 0 2 4 (the default axes), the replanning interval in 1 2 4 8 16, each evaluated on tasks 1-5 with
 the same episodes (same env seeds) and the same trained runs. K only moves the plan when candidates are scored on
 the chain (planner.endpoint = chain: the plan is G(G(x1, 1, t_{K-1}), t_{K-1}, 0)); with the jump it changes only
 the pictures, so the K axis is always run on the chain. Writes the JSON (success and mean episode length per
-setting) and a PNG with one panel per axis.
+setting) after every setting, so that the same command after a kill evaluates only the settings it lacks, and at
+the end a PNG with one panel per axis.
 """
 
 import argparse
 import dataclasses
+import json
 import time
 
 import numpy as np
 
 from mcplanner import configs, hardware
+from mcplanner.errors import UserError
 from mcplanner.evaluation.protocol import evaluate
-from mcplanner.storage import atomic_path, write_json
+from mcplanner.storage import atomic_path, read_json, write_json
 from mcplanner.training.components import load_trained
 
 AXES = {
@@ -70,56 +75,81 @@ def plot(path, rows, axes_run):
     plt.close(fig)
 
 
+def planner_key(pc):
+    """A planner config as its JSON row stores it (tuples as lists, enums as strings), to match a row read back."""
+    return json.dumps(dataclasses.asdict(pc), sort_keys=True, default=str)
+
+
+def evaluate_setting(runs, config, episodes, eval_seed):
+    """One setting on every run, same episodes -> its row (without axis and value)."""
+    overall, per_task, lengths = [], [], []
+    for trained in runs:
+        result, _, _ = evaluate(trained, (1, 2, 3, 4, 5), episodes, eval_seed, config, False)
+        overall.append(result['overall_success'])
+        per_task.append(result['per_task_success'])
+        lengths.append(result['mean_length'])
+    return {
+        'planner': json.loads(planner_key(config.planner)),
+        'overall_success_mean': float(np.mean(overall)),
+        'overall_success_std': float(np.std(overall)),
+        'per_seed': overall,
+        'per_task_success': {k: float(np.mean([t[k] for t in per_task])) for k in per_task[0]},
+        'mean_length': float(np.mean(lengths)),
+    }
+
+
+def earlier_rows(path, header):
+    """{planner key: row} of a sweep already written to `path` with the same runs, episodes and seed (a killed
+    sweep's settings), or {} without one; a file of another sweep is refused rather than overwritten."""
+    previous = read_json(path) if path else None
+    if previous is None:
+        return {}
+    differs = [k for k in header if previous.get(k) != header[k]]
+    if differs:
+        raise UserError(f'{path} holds another sweep (its {", ".join(differs)} differ): pass another --out')
+    return {json.dumps(r['planner'], sort_keys=True): r for r in previous['rows']}
+
+
+def sweep_json(header, rows, t0, complete):
+    """The sweep so far; `complete` False while settings remain (the same command evaluates those)."""
+    minutes = round((time.time() - t0) / 60, 2)
+    return {**header, 'rows': rows, 'complete': complete, **hardware.provenance(), 'wall_minutes': minutes}
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--checkpoint', nargs='+', required=True, metavar='RUN')
     p.add_argument('--episodes', type=int, default=10, help='episodes per task (default 10)')
     p.add_argument('--eval-seed', type=int, default=0)
+    p.add_argument('--planning', choices=['run', 'paper'], default='run', help="the run's planner, or Alg. 2 alone")
     p.add_argument('--set', dest='overrides', action='append', default=[], metavar='SECTION.KEY=VALUE')
     p.add_argument('--axes', nargs='+', default=list(DEFAULT_AXES), choices=list(AXES))
     p.add_argument('--out', default=None, help='JSON path; the PNG goes beside it')
     args = p.parse_args()
     t0 = time.time()
     runs = [load_trained(d) for d in args.checkpoint]
-    base = configs.planning_of(runs[0].config, configs.parse_overrides(args.overrides))
-    rows, done = [], {}
-    for axis in args.axes:
-        for value in AXES[axis]:
-            config = setting(base, axis, value)
-            pc = config.planner
-            if pc in done:  # the base setting appears on every axis: evaluate it once
-                rows.append({**done[pc], 'axis': axis, 'value': value})
-                continue
-            overall, per_task, lengths = [], [], []
-            for trained in runs:
-                result, _, _ = evaluate(trained, (1, 2, 3, 4, 5), args.episodes, args.eval_seed, config, False)
-                overall.append(result['overall_success'])
-                per_task.append(result['per_task_success'])
-                lengths.append(result['mean_length'])
-            row = {
-                'axis': axis,
-                'value': value,
-                'planner': dataclasses.asdict(pc),
-                'overall_success_mean': float(np.mean(overall)),
-                'overall_success_std': float(np.std(overall)),
-                'per_seed': overall,
-                'per_task_success': {k: float(np.mean([t[k] for t in per_task])) for k in per_task[0]},
-                'mean_length': float(np.mean(lengths)),
-            }
-            done[pc] = row
-            rows.append(row)
-            print(f'{axis}={value}: {row["overall_success_mean"]:.1f} +- {row["overall_success_std"]:.1f}%', flush=True)
-    out = {
+    named = None if args.planning == 'run' else args.planning
+    base = configs.planning_of(runs[0].config, configs.parse_overrides(args.overrides), named)
+    header = {
         'dataset': runs[0].dataset,
         'checkpoints': args.checkpoint,
         'episodes_per_task': args.episodes,
         'eval_seed': args.eval_seed,
-        'rows': rows,
-        **hardware.provenance(),
-        'wall_minutes': round((time.time() - t0) / 60, 2),
+        'planning': args.planning,
     }
+    done, rows = earlier_rows(args.out, header), []
+    for axis in args.axes:
+        for value in AXES[axis]:
+            config = setting(base, axis, value)
+            key = planner_key(config.planner)
+            if key not in done:  # the base setting appears on every axis: evaluated once
+                done[key] = evaluate_setting(runs, config, args.episodes, args.eval_seed)
+                print(f'{axis}={value}: {done[key]["overall_success_mean"]:.1f}%', flush=True)
+            rows.append({**done[key], 'axis': axis, 'value': value})
+            if args.out:
+                write_json(args.out, sweep_json(header, rows, t0, complete=False))
     if args.out:
-        write_json(args.out, out)
+        write_json(args.out, sweep_json(header, rows, t0, complete=True))
         plot(args.out.rsplit('.', 1)[0] + '.png', rows, args.axes)
 
 

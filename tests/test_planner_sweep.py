@@ -1,11 +1,16 @@
 """bench/planner_sweep.py: each axis moves only its own planner setting, and the picture has one panel per axis run."""
 
+import json
 import os
 import sys
 
+import pytest
+
 from mcplanner import configs
+from mcplanner.errors import UserError
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'bench'))
+import planner_sweep  # noqa: E402
 from planner_sweep import AXES, DEFAULT_AXES, coarse_grid, plot, setting  # noqa: E402
 
 
@@ -31,3 +36,46 @@ def test_plot_has_a_panel_per_axis(tmp_path):
     plot(path, rows, ['replan_every'])
     with open(path, 'rb') as f:
         assert f.read(8) == b'\x89PNG\r\n\x1a\n'
+
+
+class _Run:
+    config = configs.load('cpu')
+    dataset = 'pointmaze-medium-navigate-v0'
+
+
+def _sweep(monkeypatch, out, evaluated, fail_after=None, planning='paper'):
+    """planner_sweep.main on a stand-in run, its evaluations recorded in `evaluated` (planner keys)."""
+
+    def fake_evaluate(runs, config, episodes, eval_seed):
+        if fail_after is not None and len(evaluated) == fail_after:
+            raise KeyboardInterrupt  # the sweep killed here
+        evaluated.append(planner_sweep.planner_key(config.planner))
+        n = config.planner.num_candidates
+        return {'planner': json.loads(evaluated[-1]), 'overall_success_mean': float(n), 'overall_success_std': 0.0}
+
+    monkeypatch.setattr(planner_sweep, 'load_trained', lambda d: _Run())
+    monkeypatch.setattr(planner_sweep, 'evaluate_setting', fake_evaluate)
+    monkeypatch.setattr(planner_sweep, 'plot', lambda *a: None)
+    argv = ['planner_sweep.py', '--checkpoint', 'runs/x', '--planning', planning, '--out', out]
+    monkeypatch.setattr(sys, 'argv', [*argv, '--axes', 'num_candidates', 'refine_steps'])
+    planner_sweep.main()
+
+
+def test_a_killed_sweep_reruns_only_the_settings_it_lacks(tmp_path, monkeypatch):
+    out = str(tmp_path / 'sweep.json')
+    first = []
+    with pytest.raises(KeyboardInterrupt):
+        _sweep(monkeypatch, out, first, fail_after=3)
+    partial = json.load(open(out))
+    assert len(first) == 3 and partial['complete'] is False and len(partial['rows']) == 3
+    second = []
+    _sweep(monkeypatch, out, second)
+    done = json.load(open(out))
+    # N 1 4 16 32, then r 0 2 4 with r 2 the base (N 16, r 2) already run: 6 settings, 3 of them the first time
+    assert len(second) == 3 and not set(first) & set(second)
+    assert done['complete'] is True and [r['value'] for r in done['rows']] == [1, 4, 16, 32, 0, 2, 4]
+    assert done['rows'][2]['planner'] == done['rows'][5]['planner']  # the base setting, shared by both axes
+    paper = configs.planning_of(_Run.config, named='paper').planner
+    assert done['rows'][2]['planner'] == json.loads(planner_sweep.planner_key(paper))
+    with pytest.raises(UserError, match='holds another sweep'):
+        _sweep(monkeypatch, out, [], planning='run')

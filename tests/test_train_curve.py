@@ -8,6 +8,7 @@ import pytest
 from mcplanner.errors import UserError
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'bench'))
+import train_curve  # noqa: E402
 from train_curve import curve_point  # noqa: E402
 
 
@@ -29,6 +30,7 @@ def test_a_point_takes_its_own_seeds_success_and_its_validity():
         'steps': 10000,
         'seed': 1,
         'run': 'cpu-seed1',
+        'training': 'cpu',
         'overall_success': 22.8,
         'mean_length': None,  # a two-run row's mean length is not this run's own
         'keyframes_in_walls': {'16': 0.333},
@@ -41,3 +43,16 @@ def test_another_runs_validity_or_a_missing_row_is_refused():
         curve_point(PLANNERS, _validity('runs/d/curve-seed0', 30000, {}))
     with pytest.raises(UserError, match='--planners as_published'):
         curve_point({**PLANNERS, 'planners': {}}, _validity('runs/d/cpu-seed0', 10000, {}))
+
+
+def test_a_point_names_how_its_run_was_trained():
+    validity = _validity('runs/d/cpu-seed0', 10000, {'keyframes_in_walls': 0.4, 'mean_action_norm': 0.7})
+    assert curve_point(PLANNERS, validity, 'cpu + train.lambda_ode=1.0')['training'] == 'cpu + train.lambda_ode=1.0'
+
+
+def test_a_point_of_one_or_four_values_is_a_usage_error(monkeypatch, capsys):
+    monkeypatch.setattr(sys, 'argv', ['train_curve.py', '--point', 'planners.json', '--out', 'x.json'])
+    with pytest.raises(SystemExit) as exit_info:
+        train_curve.main()
+    assert exit_info.value.code == 2
+    assert 'PLANNERS VALIDITY [TRAINING]' in capsys.readouterr().err
