@@ -137,20 +137,28 @@ def main():
         'eval_seed': args.eval_seed,
         'planning': args.planning,
     }
-    done, rows = earlier_rows(args.out, header), []
-    for axis in args.axes:
-        for value in AXES[axis]:
-            config = setting(base, axis, value)
-            key = planner_key(config.planner)
-            if key not in done:  # the base setting appears on every axis: evaluated once
-                done[key] = evaluate_setting(runs, config, args.episodes, args.eval_seed)
-                print(f'{axis}={value}: {done[key]["overall_success_mean"]:.1f}%', flush=True)
-            rows.append({**done[key], 'axis': axis, 'value': value})
+    settings = [(axis, value, setting(base, axis, value)) for axis in args.axes for value in AXES[axis]]
+    plan = [(axis, value, planner_key(config.planner)) for axis, value, config in settings]
+    earlier = earlier_rows(args.out, header)
+    done = dict(earlier)
+    for (axis, value, config), (_, _, key) in zip(settings, plan, strict=True):
+        if key not in done:  # the base setting appears on every axis: evaluated once
+            done[key] = evaluate_setting(runs, config, args.episodes, args.eval_seed)
+            print(f'{axis}={value}: {done[key]["overall_success_mean"]:.1f}%', flush=True)
             if args.out:
-                write_json(args.out, sweep_json(header, rows, t0, complete=False))
+                write_json(args.out, sweep_json(header, sweep_rows(plan, done, earlier), t0, complete=False))
+    rows = sweep_rows(plan, done, earlier)
     if args.out:
         write_json(args.out, sweep_json(header, rows, t0, complete=True))
         plot(args.out.rsplit('.', 1)[0] + '.png', rows, args.axes)
+
+
+def sweep_rows(plan, done, earlier):
+    """The rows of `plan` ((axis, value, key) in order) evaluated so far, then the earlier file's rows of settings
+    outside this plan, so that a sweep rerun on other axes keeps what the file held."""
+    keys = {key for _, _, key in plan}
+    placed = [{**done[key], 'axis': axis, 'value': value} for axis, value, key in plan if key in done]
+    return placed + [row for key, row in earlier.items() if key not in keys]
 
 
 if __name__ == '__main__':

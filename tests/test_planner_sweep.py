@@ -43,7 +43,7 @@ class _Run:
     dataset = 'pointmaze-medium-navigate-v0'
 
 
-def _sweep(monkeypatch, out, evaluated, fail_after=None, planning='paper'):
+def _sweep(monkeypatch, out, evaluated, fail_after=None, planning='paper', axes=('num_candidates', 'refine_steps')):
     """planner_sweep.main on a stand-in run, its evaluations recorded in `evaluated` (planner keys)."""
 
     def fake_evaluate(runs, config, episodes, eval_seed):
@@ -57,7 +57,7 @@ def _sweep(monkeypatch, out, evaluated, fail_after=None, planning='paper'):
     monkeypatch.setattr(planner_sweep, 'evaluate_setting', fake_evaluate)
     monkeypatch.setattr(planner_sweep, 'plot', lambda *a: None)
     argv = ['planner_sweep.py', '--checkpoint', 'runs/x', '--planning', planning, '--out', out]
-    monkeypatch.setattr(sys, 'argv', [*argv, '--axes', 'num_candidates', 'refine_steps'])
+    monkeypatch.setattr(sys, 'argv', [*argv, '--axes', *axes])
     planner_sweep.main()
 
 
@@ -67,7 +67,8 @@ def test_a_killed_sweep_reruns_only_the_settings_it_lacks(tmp_path, monkeypatch)
     with pytest.raises(KeyboardInterrupt):
         _sweep(monkeypatch, out, first, fail_after=3)
     partial = json.load(open(out))
-    assert len(first) == 3 and partial['complete'] is False and len(partial['rows']) == 3
+    # N 1, 4, 16 evaluated; the file also places N 16's setting (the base) as r 2
+    assert len(first) == 3 and partial['complete'] is False and len(partial['rows']) == 4
     second = []
     _sweep(monkeypatch, out, second)
     done = json.load(open(out))
@@ -79,3 +80,28 @@ def test_a_killed_sweep_reruns_only_the_settings_it_lacks(tmp_path, monkeypatch)
     assert done['rows'][2]['planner'] == json.loads(planner_sweep.planner_key(paper))
     with pytest.raises(UserError, match='holds another sweep'):
         _sweep(monkeypatch, out, [], planning='run')
+
+
+def test_a_rerun_on_other_axes_keeps_the_settings_the_file_held(tmp_path, monkeypatch):
+    out = str(tmp_path / 'sweep.json')
+    first, second, third = [], [], []
+    _sweep(monkeypatch, out, first, axes=('refine_steps',))  # r 0, 2 (the base), 4
+    with pytest.raises(KeyboardInterrupt):  # killed after its first new setting (N 1)
+        _sweep(monkeypatch, out, second, fail_after=1, axes=('num_candidates', 'coarse_times'))
+    held = json.load(open(out))['rows']
+    # N 1, the base as N 16 and as K 5, then the first sweep's r 0 and r 4, which this plan does not hold
+    assert len(first) == 3 and len(second) == 1 and len(held) == 5
+    assert {json.dumps(r['planner'], sort_keys=True) for r in held} >= set(first + second)
+    _sweep(monkeypatch, out, third, axes=('num_candidates', 'coarse_times'))
+    done = json.load(open(out))
+    assert len(third) == 4 and not set(third) & set(first + second)  # N 4, N 32, K 2, K 10
+    assert [(r['axis'], r['value']) for r in done['rows']][:7] == [
+        ('num_candidates', 1),
+        ('num_candidates', 4),
+        ('num_candidates', 16),
+        ('num_candidates', 32),
+        ('coarse_times', 2),
+        ('coarse_times', 5),
+        ('coarse_times', 10),
+    ]
+    assert len(done['rows']) == 9  # and r 0, r 4 from the first sweep, kept
