@@ -75,9 +75,18 @@ def plot(path, rows, axes_run):
     plt.close(fig)
 
 
+def planner_json(pc):
+    """A planner config as its JSON row stores it: tuples as lists, enums as strings."""
+    return json.loads(json.dumps(dataclasses.asdict(pc), default=str))
+
+
+def row_key(planner):
+    """The key of a row's stored planner (`planner_json`), the same for a config and for its row read back."""
+    return json.dumps(planner, sort_keys=True)
+
+
 def planner_key(pc):
-    """A planner config as its JSON row stores it (tuples as lists, enums as strings), to match a row read back."""
-    return json.dumps(dataclasses.asdict(pc), sort_keys=True, default=str)
+    return row_key(planner_json(pc))
 
 
 def evaluate_setting(runs, config, episodes, eval_seed):
@@ -89,7 +98,7 @@ def evaluate_setting(runs, config, episodes, eval_seed):
         per_task.append(result['per_task_success'])
         lengths.append(result['mean_length'])
     return {
-        'planner': json.loads(planner_key(config.planner)),
+        'planner': planner_json(config.planner),
         'overall_success_mean': float(np.mean(overall)),
         'overall_success_std': float(np.std(overall)),
         'per_seed': overall,
@@ -107,7 +116,7 @@ def earlier_rows(path, header):
     differs = [k for k in header if previous.get(k) != header[k]]
     if differs:
         raise UserError(f'{path} holds another sweep (its {", ".join(differs)} differ): pass another --out')
-    return {json.dumps(r['planner'], sort_keys=True): r for r in previous['rows']}
+    return {row_key(r['planner']): r for r in previous['rows']}
 
 
 def sweep_json(header, rows, t0, complete):
@@ -137,11 +146,10 @@ def main():
         'eval_seed': args.eval_seed,
         'planning': args.planning,
     }
-    settings = [(axis, value, setting(base, axis, value)) for axis in args.axes for value in AXES[axis]]
-    plan = [(axis, value, planner_key(config.planner)) for axis, value, config in settings]
+    plan = sweep_plan(base, args.axes)
     earlier = earlier_rows(args.out, header)
     done = dict(earlier)
-    for (axis, value, config), (_, _, key) in zip(settings, plan, strict=True):
+    for axis, value, config, key in plan:
         if key not in done:  # the base setting appears on every axis: evaluated once
             done[key] = evaluate_setting(runs, config, args.episodes, args.eval_seed)
             print(f'{axis}={value}: {done[key]["overall_success_mean"]:.1f}%', flush=True)
@@ -153,11 +161,21 @@ def main():
         plot(args.out.rsplit('.', 1)[0] + '.png', rows, args.axes)
 
 
+def sweep_plan(base, axes):
+    """[(axis, value, config, key)] of every setting of `axes` around `base`, in order."""
+    plan = []
+    for axis in axes:
+        for value in AXES[axis]:
+            config = setting(base, axis, value)
+            plan.append((axis, value, config, planner_key(config.planner)))
+    return plan
+
+
 def sweep_rows(plan, done, earlier):
-    """The rows of `plan` ((axis, value, key) in order) evaluated so far, then the earlier file's rows of settings
-    outside this plan, so that a sweep rerun on other axes keeps what the file held."""
-    keys = {key for _, _, key in plan}
-    placed = [{**done[key], 'axis': axis, 'value': value} for axis, value, key in plan if key in done]
+    """The rows of `plan` ((axis, value, config, key) in order) evaluated so far, then the earlier file's rows of
+    settings outside this plan, so that a sweep rerun on other axes keeps what the file held."""
+    keys = {key for *_, key in plan}
+    placed = [{**done[key], 'axis': axis, 'value': value} for axis, value, _, key in plan if key in done]
     return placed + [row for key, row in earlier.items() if key not in keys]
 
 

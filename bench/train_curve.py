@@ -23,6 +23,11 @@ MAP = 'G(x1,1,0)'
 DEFAULT_TRAINING = 'cpu'
 
 
+def training_order(training):
+    """Sort key: the committed config's points first, then each override by name."""
+    return (training != DEFAULT_TRAINING, training)
+
+
 def curve_point(planners, validity, training=DEFAULT_TRAINING):
     """One run's point: {steps, seed, run, training, overall_success, mean_length, keyframes_in_walls,
     action_norm}."""
@@ -55,7 +60,7 @@ def plot(path, points, paper=None):
     from mcplanner.evaluation.plots import save_png
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.2))
-    lines = sorted({(p['training'], p['seed']) for p in points}, key=lambda k: (k[0] != DEFAULT_TRAINING, k))
+    lines = sorted({(p['training'], p['seed']) for p in points}, key=lambda k: (training_order(k[0]), k[1]))
     for training, seed in lines:
         mine = sorted((p for p in points if (p['training'], p['seed']) == (training, seed)), key=lambda p: p['steps'])
         steps = [p['steps'] / 1000 for p in mine]
@@ -99,7 +104,7 @@ def main():
     if len(datasets) > 1 or len(eval_seeds) > 1:
         got = f'{sorted(datasets)} at {sorted(eval_seeds)}'
         raise UserError(f'a curve joins one dataset at one evaluation seed, got {got}')
-    points.sort(key=lambda q: (q['training'] != DEFAULT_TRAINING, q['training'], q['seed'], q['steps']))
+    points.sort(key=lambda q: (training_order(q['training']), q['seed'], q['steps']))
     for q in points:
         walls = ' / '.join(f'{100 * v:.1f}' for v in q['keyframes_in_walls'].values())
         head = f'{q["run"]:>14} ({q["training"]}) seed {q["seed"]} {q["steps"]:>6} updates'
