@@ -91,6 +91,7 @@ def planner_key(pc):
 
 def evaluate_setting(runs, config, episodes, eval_seed):
     """One setting on every run, same episodes -> its row (without axis and value)."""
+    t0 = time.time()
     overall, per_task, lengths = [], [], []
     for trained in runs:
         result, _, _ = evaluate(trained, (1, 2, 3, 4, 5), episodes, eval_seed, config, False)
@@ -104,24 +105,27 @@ def evaluate_setting(runs, config, episodes, eval_seed):
         'per_seed': overall,
         'per_task_success': {k: float(np.mean([t[k] for t in per_task])) for k in per_task[0]},
         'mean_length': float(np.mean(lengths)),
+        'eval_minutes': round((time.time() - t0) / 60, 2),
     }
 
 
-def earlier_rows(path, header):
-    """{planner key: row} of a sweep already written to `path` with the same runs, episodes and seed (a killed
-    sweep's settings), or {} without one; a file of another sweep is refused rather than overwritten."""
+def earlier_sweep(path, header):
+    """({planner key: row}, wall minutes) of a sweep already written to `path` with the same runs, episodes and
+    seed (a killed sweep's settings), or ({}, 0.0) without one; a file of another sweep is refused rather than
+    overwritten."""
     previous = read_json(path) if path else None
     if previous is None:
-        return {}
+        return {}, 0.0
     differs = [k for k in header if previous.get(k) != header[k]]
     if differs:
         raise UserError(f'{path} holds another sweep (its {", ".join(differs)} differ): pass another --out')
-    return {row_key(r['planner']): r for r in previous['rows']}
+    return {row_key(r['planner']): r for r in previous['rows']}, previous.get('wall_minutes', 0.0)
 
 
-def sweep_json(header, rows, t0, complete):
-    """The sweep so far; `complete` False while settings remain (the same command evaluates those)."""
-    minutes = round((time.time() - t0) / 60, 2)
+def sweep_json(header, rows, minutes_before, t0, complete):
+    """The sweep so far; `complete` False while settings remain (the same command evaluates those). Its wall
+    minutes count every call that wrote the file: `minutes_before` (the earlier calls') plus this one's since t0."""
+    minutes = round(minutes_before + (time.time() - t0) / 60, 2)
     return {**header, 'rows': rows, 'complete': complete, **hardware.provenance(), 'wall_minutes': minutes}
 
 
@@ -147,17 +151,18 @@ def main():
         'planning': args.planning,
     }
     plan = sweep_plan(base, args.axes)
-    earlier = earlier_rows(args.out, header)
+    earlier, minutes_before = earlier_sweep(args.out, header)
     done = dict(earlier)
     for axis, value, config, key in plan:
         if key not in done:  # the base setting appears on every axis: evaluated once
             done[key] = evaluate_setting(runs, config, args.episodes, args.eval_seed)
             print(f'{axis}={value}: {done[key]["overall_success_mean"]:.1f}%', flush=True)
             if args.out:
-                write_json(args.out, sweep_json(header, sweep_rows(plan, done, earlier), t0, complete=False))
+                so_far = sweep_rows(plan, done, earlier)
+                write_json(args.out, sweep_json(header, so_far, minutes_before, t0, complete=False))
     rows = sweep_rows(plan, done, earlier)
     if args.out:
-        write_json(args.out, sweep_json(header, rows, t0, complete=True))
+        write_json(args.out, sweep_json(header, rows, minutes_before, t0, complete=True))
         plot(args.out.rsplit('.', 1)[0] + '.png', rows, args.axes)
 
 

@@ -189,6 +189,13 @@ def test_presets_give_each_maze_its_waypoints_and_set_overrides_them():
     assert configs.load('paper', dataset='pointmaze-giant-navigate-v0').routing.waypoints == 0  # Alg. 2 as published
 
 
+def test_the_ant_trains_with_the_ode_anchor_and_the_point_without():
+    ant = configs.load('cpu', dataset='antmaze-giant-stitch-v0')
+    assert ant.train.lambda_ode == 1.0 and ant.routing.waypoints == 4096
+    assert configs.load('cpu', dataset='antmaze-medium-navigate-v0').routing.waypoints == 1024
+    assert configs.load('cpu', dataset='pointmaze-medium-navigate-v0').train.lambda_ode == 0.0
+
+
 def test_configs_saved_with_routing_keys_under_planner_load_into_routing():
     saved = configs.load('cpu').to_dict()
     legacy = {k: v for k, v in saved.items() if k != 'routing'}

@@ -105,3 +105,15 @@ def test_a_rerun_on_other_axes_keeps_the_settings_the_file_held(tmp_path, monkey
         ('coarse_times', 10),
     ]
     assert len(done['rows']) == 9  # and r 0, r 4 from the first sweep, kept
+
+
+def test_wall_minutes_count_the_earlier_calls_that_wrote_the_file(tmp_path, monkeypatch):
+    out = str(tmp_path / 'sweep.json')
+    with pytest.raises(KeyboardInterrupt):
+        _sweep(monkeypatch, out, [], fail_after=2)
+    partial = json.load(open(out))
+    partial['wall_minutes'] = 7.5  # as if the killed call had run 7.5 minutes
+    with open(out, 'w') as f:
+        json.dump(partial, f)
+    _sweep(monkeypatch, out, [])
+    assert 7.5 <= json.load(open(out))['wall_minutes'] < 8.0
