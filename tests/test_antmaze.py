@@ -83,3 +83,13 @@ def test_ant_cli_plans_one_query_and_evaluates_one_episode(ant_run, tmp_path, ca
     assert len(r['runs'][0]['episode_length']) == 1 and r['runs'][0]['planner_calls'] > 0
     for name in ('task1.png', 'task1_episodes.png'):  # the ant's executed xy path over the maze
         assert os.path.exists(os.path.join(out, 'plots', name)), name
+
+
+def test_the_datasets_record_names_the_expert_checkpoint_that_collected_it(ant_run, tmp_path):
+    data, _ = ant_run
+    args = ['data', 'info', DATASET, '--dataset-dir', data, '--results-dir', str(tmp_path)]
+    assert main(args) == 0
+    with open(tmp_path / f'data_{DATASET}.json') as f:
+        record = json.load(f)
+    assert record['expert'] == {'agent': 'ant', 'env': 'online-ant-xy-v0', 'step': 32}
+    assert record['episodes'] == 2 and record['seed'] == 0
