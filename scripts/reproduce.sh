@@ -4,6 +4,7 @@
 #
 #   scripts/reproduce.sh DATASET [SEED ...]     e.g. scripts/reproduce.sh pointmaze-large-navigate-v0 0 1
 #
+# AntMaze: the ant expert that collects the data is trained first when RUNS/experts/ant lacks it (56-67 minutes).
 # Env: EVAL_SEED (default 0), EPISODES (per task, default 50), RUNS (default runs). Every step resumes: the data is
 # kept if present, a training with checkpoints continues with --resume, and a finished evaluation is kept.
 # PLANNERS=1 (PointMaze) adds the model's-share table: each run's inverse-dynamics model, then bench/planners.py on
@@ -20,7 +21,20 @@ runs=${RUNS:-runs}
 eval_seed=${EVAL_SEED:-0}
 episodes=${EPISODES:-50}
 out=$runs/evals/$name/eval${eval_seed}
-mcplanner data make "$name"
+data_args=()
+case $name in
+  antmaze-*)  # collected by the SAC ant expert, trained first (or resumed) to the committed expert's 307,200 steps
+    expert=$runs/experts/ant
+    last=$(ls "$expert/checkpoints" 2>/dev/null | sort -n | tail -1 || true)
+    if [ "${last:-0}" -lt 307200 ]; then
+      expert_resume=()
+      if [ -n "$last" ]; then expert_resume=(--resume); fi
+      mcplanner expert train ant --steps 307200 --workdir "$expert" "${expert_resume[@]}"
+    fi
+    data_args=(--expert "$expert")
+    ;;
+esac
+mcplanner data make "$name" "${data_args[@]}"
 for s in $seeds; do
   work=$runs/$name/cpu-seed$s
   resume=()
