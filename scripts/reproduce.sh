@@ -23,13 +23,14 @@ episodes=${EPISODES:-50}
 out=$runs/evals/$name/eval${eval_seed}
 data_args=()
 case $name in
-  antmaze-*)  # collected by the SAC ant expert, trained first (or resumed) to the committed expert's 307,200 steps
+  antmaze-*)  # collected by the SAC ant expert, trained first (or resumed) to the committed expert's steps
     expert=$runs/experts/ant
+    expert_steps=307200
     last=$(ls "$expert/checkpoints" 2>/dev/null | sort -n | tail -1 || true)
-    if [ "${last:-0}" -lt 307200 ]; then
+    if [ "${last:-0}" -lt "$expert_steps" ]; then
       expert_resume=()
       if [ -n "$last" ]; then expert_resume=(--resume); fi
-      mcplanner expert train ant --steps 307200 --workdir "$expert" "${expert_resume[@]}"
+      mcplanner expert train ant --steps "$expert_steps" --workdir "$expert" "${expert_resume[@]}"
     fi
     data_args=(--expert "$expert")
     ;;
