@@ -1,6 +1,7 @@
 """MCPlanner executed through an inverse-dynamics model (planner.execute 'inverse'): the phase trained for an
 existing run, the planner that keeps it only when asked, the executed actions, and the CLI run."""
 
+import dataclasses
 import json
 import os
 import shutil
@@ -13,6 +14,7 @@ import pytest
 from mcplanner import configs
 from mcplanner.cli.main import main
 from mcplanner.errors import UserError
+from mcplanner.methods import inverse_dynamics
 from mcplanner.planners import closed_loop
 from mcplanner.planners.decision import Decision
 from mcplanner.planners.mcplanner import Plan
@@ -20,9 +22,11 @@ from mcplanner.planners.planner import make_planner
 from mcplanner.training.components import load_trained
 from test_closed_loop_and_eval import ScriptedEnv
 
+INVERSE = {'planner.execute': 'inverse'}
+
 
 def _inverse(trained):
-    return configs.planning_of(trained.config, {'planner.execute': 'inverse'})
+    return configs.planning_of(trained.config, INVERSE)
 
 
 def _ramp_decide(h):
@@ -77,3 +81,37 @@ def test_an_mcplanner_run_trains_an_inverse_model_and_executes_it(tiny_run, tmp_
     assert main([*evaluate, '--set', 'planner.execute=inverse', '--no-progress']) == 0
     results = json.load(open(os.path.join(workdir, 'eval', 'results.json')))
     assert results['planner']['execute'] == 'inverse' and 'task1' in results['per_task_success']
+
+
+def test_an_xy_target_inverse_model_sees_only_the_targets_xy_offset():
+    ic = configs.InverseConfig(max_gap=16, xy_target=True)
+    state = inverse_dynamics.create(jax.random.PRNGKey(0), 5, 3, ic)
+    obs = jax.random.normal(jax.random.PRNGKey(1), (4, 5))
+    target = jax.random.normal(jax.random.PRNGKey(2), (4, 5))
+    gap = jnp.full(4, 8, jnp.int32)
+    out = state.net.apply(state.params, obs, target, gap)
+    other_joints = target.at[:, 2:].set(7.0)  # the target's non-xy dimensions are not read
+    np.testing.assert_array_equal(state.net.apply(state.params, obs, other_joints, gap), out)
+    # Its first layer's inputs: obs (5), the xy offset (2), the gap (1).
+    assert state.params['params']['Dense_0']['kernel'].shape == (5 + 2 + 1, 256)
+    assert out.shape == (4, 3) and configs.MAZE_ONLY['inverse.xy_target'] is False
+
+
+def test_the_target_controller_drives_the_inverse_model_toward_the_routers_target(tiny_run, monkeypatch):
+    trained = load_trained(tiny_run)
+    inv = inverse_dynamics.create(jax.random.PRNGKey(3), 2, 2, configs.InverseConfig(max_gap=8))
+    trained = dataclasses.replace(trained, inverse_net=inv.net, inverse_params=inv.params)
+    planner = make_planner(trained, configs.planning_of(trained.config, INVERSE | {'planner.track_ahead': 4}))
+    monkeypatch.setattr(closed_loop, 'decide', _ramp_decide(trained.config.model.horizon))
+    env = ScriptedEnv(None, 3)
+    closed_loop.run_episodes([env], [{}], planner, trained.normalizer, jax.random.PRNGKey(0), 3, False, 'target')
+    # Every step: f(s_t, the decision's subgoal (the env's goal, ones), gap track_ahead); the ramp plan is unused.
+    norm = trained.normalizer
+    obs = jnp.asarray(norm.norm_obs(np.zeros((3, 2), np.float32)))
+    goal = jnp.asarray(norm.norm_obs(np.ones((3, 2), np.float32)))
+    want = norm.denorm_act(np.asarray(inv.net.apply(inv.params, obs, goal, jnp.full(3, 4, jnp.int32))))
+    np.testing.assert_allclose(np.stack(env.actions), np.clip(want, -1, 1), rtol=1e-5, atol=1e-6)
+    with pytest.raises(ValueError, match="planner.execute 'inverse'"):
+        closed_loop.run_episodes(
+            [env], [{}], make_planner(trained), trained.normalizer, jax.random.PRNGKey(0), 3, False, 'target'
+        )

@@ -92,6 +92,7 @@ class InverseConfig:
     steps: int = 20000
     batch_size: int = 256
     max_gap: int = 1
+    xy_target: bool = False  # True: f sees only s_{t+g}'s xy offset from s_t's (mazes), not its whole state
 
 
 @dataclasses.dataclass(frozen=True)
@@ -297,6 +298,7 @@ MAZE_ONLY = {
     'train.split_at_jumps': False,  # teleports found by xy displacement (data/jumps.py)
     'routing.avoid_jumps': False,  # teleporter discs in xy (planners/routing/hazards.py)
     'routing.line_of_sight': False,  # the occupancy grid of the data's xy (planners/routing/sight.py)
+    'inverse.xy_target': False,  # the inverse model's target as an xy offset (methods/inverse_dynamics.py)
 }
 
 

@@ -13,6 +13,7 @@ import gymnasium
 import jax
 import numpy as np
 
+from mcplanner import configs
 from mcplanner.data.registry import MAZE_FAMILIES, get_spec
 from mcplanner.errors import UserError
 from mcplanner.evaluation import progress
@@ -171,6 +172,11 @@ def evaluate(
         raise UserError(f"controller 'line' steers a point by its xy velocity; {trained.dataset} is no PointMaze")
     t0 = time.time()  # the minutes include building the routing layer
     config = config or trained.config
+    if controller == 'target' and not configs.executes_inverse(config):
+        raise UserError(
+            "controller 'target' drives the inverse model toward the router's target; plan with "
+            '--set planner.execute=inverse'
+        )
     planner = make_planner(trained, config)
     resets, task_of = protocol_order(tasks, episodes_per_task, seed)
     limit = get_spec(trained.dataset).eval_max_steps

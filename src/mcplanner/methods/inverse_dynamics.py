@@ -1,6 +1,10 @@
 """The inverse-dynamics model of the state-only baselines (DD, DiffuserLite, DV): a_t = f(s_t, s_{t+g}, g), an MLP
 trained by regression on the data's (s_t, s_{t+g}, a_t) with g uniform in 1..inverse.max_gap (1: DD's and
-DiffuserLite's f(s_t, s_{t+1}); the plan's stride for DV's jumpy plans). Normalized units throughout."""
+DiffuserLite's f(s_t, s_{t+1}); the plan's stride for DV's jumpy plans). Normalized units throughout.
+
+With xy_target (mazes) the target is only s_{t+g}'s xy offset from s_t's: a walking ant's joint angles and
+velocities g steps on are a phase of its gait that a plan cannot be expected to get right, while where it should
+be is what the plan is for; the data's expert itself walks from its state and the direction to a waypoint."""
 
 import functools
 
@@ -17,9 +21,12 @@ class InverseDynamics(nn.Module):
     act_dim: int
     hidden: tuple = (256, 256)
     max_gap: int = 1
+    xy_target: bool = False
 
     @nn.compact
     def __call__(self, obs, target, gap):
+        if self.xy_target:
+            target = target[:, :2] - obs[:, :2]
         g = (gap.astype(jnp.float32) / self.max_gap)[:, None]
         h = jnp.concatenate([obs, target, g], axis=-1)
         for width in self.hidden:
@@ -37,7 +44,7 @@ class InverseState:
 
 def create(rng, obs_dim, act_dim, inverse_config):
     ic = inverse_config
-    net = InverseDynamics(act_dim=int(act_dim), hidden=tuple(ic.hidden), max_gap=int(ic.max_gap))
+    net = InverseDynamics(int(act_dim), tuple(ic.hidden), int(ic.max_gap), bool(ic.xy_target))
     tx = optax.adam(ic.lr)
     params, opt_state = _initial_params(net, tx, rng, obs_dim)
     return InverseState(params, opt_state, net, tx)

@@ -25,6 +25,10 @@ controller='line' (PointMaze only, where the action is a velocity) is the contro
 share of the routed planner: the decisions are the same, but each step executes the unit vector from the agent's
 xy toward the dense level's target (Decision.subgoal) instead of the model's action, so the GCTM's output is never
 executed.
+
+controller='target' is the same control row where the action is a torque (AntMaze), for a run executed through
+its inverse model: each step executes f(s_t, the dense level's target, track_ahead) instead of f(s_t, the plan's
+state track_ahead steps on, ...), so the GCTM's plan is never followed.
 """
 
 import dataclasses
@@ -40,7 +44,8 @@ from mcplanner.planners import routing as routing_lib
 from mcplanner.planners.decision import decide
 
 FIRST_PLAN = ('dense', 'dense_actions', 'coarse', 'subgoal', 'stride', 'coarse_used')
-CONTROLLERS = ('model', 'line')  # the model's planned actions; a straight line toward the target (PointMaze)
+# the model's planned actions; a straight line toward the target (PointMaze); the inverse model toward the target
+CONTROLLERS = ('model', 'line', 'target')
 
 
 @dataclasses.dataclass
@@ -203,16 +208,20 @@ def _inverse_fn(net):
     return jax.jit(net.apply)
 
 
-def _inverse_step_actions(planner, batch, k):
+def _inverse_step_actions(planner, batch, k, controller='model'):
     """[E, act] raw: f(s_t, the plan's keyframe planner.track_ahead steps on, its gap) for every env (finished
-    ones are not executed)."""
+    ones are not executed); with controller 'target', f(s_t, the dense level's target, track_ahead)."""
     pm = planner.model
-    index, gap = step_targets(k, planner.config.dense_stride, pm.horizon, planner.config.track_ahead)
+    if controller == 'target':
+        target, gap = batch.norm.norm_obs(batch.targets), planner.config.track_ahead
+    else:
+        index, gap = step_targets(k, planner.config.dense_stride, pm.horizon, planner.config.track_ahead)
+        target = batch.plan_states[:, index]
     e = len(batch.envs)
     a = _inverse_fn(pm.inverse_net)(
         planner.inverse_params,
         batch.norm.norm_obs(batch.obs),
-        batch.plan_states[:, index],
+        target,
         np.full(e, min(gap, pm.inverse_net.max_gap), np.int32),
     )
     return batch.norm.denorm_act(np.asarray(a))
@@ -242,6 +251,8 @@ def run_episodes(
     {env index: record} of the episodes that ended at each step (records as _Batch.episode makes them)."""
     if controller not in CONTROLLERS:
         raise ValueError(f'controller must be one of {CONTROLLERS}, got {controller!r}')
+    if controller == 'target' and planner.model.inverse_net is None:
+        raise ValueError("controller 'target' drives the inverse model: plan with planner.execute 'inverse'")
     mesh = mesh or sharding.make_mesh(1)
     planner = sharding.replicate(planner, mesh)
     batch = _Batch(envs, reset_kwargs, normalizer)
@@ -264,7 +275,7 @@ def run_episodes(
             calls += 1
         if planner.model.inverse_net is not None:  # counted as planning time: it is the method's controller
             t0 = time.perf_counter()
-            batch.step_actions = _inverse_step_actions(planner, batch, k)
+            batch.step_actions = _inverse_step_actions(planner, batch, k, controller)
             plan_seconds += time.perf_counter() - t0
         running = batch.active.copy()
         batch.step(k, gain, controller)
