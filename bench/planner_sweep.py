@@ -142,7 +142,7 @@ def main():
     t0 = time.time()
     runs = [load_trained(d) for d in args.checkpoint]
     named = None if args.planning == 'run' else args.planning
-    base = configs.planning_of(runs[0].config, configs.parse_overrides(args.overrides), named)
+    base = configs.planning_of(runs[0].config, configs.parse_overrides(args.overrides), named, runs[0].dataset)
     header = {
         'dataset': runs[0].dataset,
         'checkpoints': args.checkpoint,

@@ -1,5 +1,5 @@
-"""Three planners on the same runs and the same evaluation episodes (OGBench protocol), to measure the model's
-share of the routed planner's success on a PointMaze dataset:
+"""Planners on the same runs and the same evaluation episodes (OGBench protocol), to measure the model's share of
+the routed planner's success on a maze (PointMaze: as_published, routed, model_out; AntMaze: the rows below them):
 
     as_published  Alg. 2 alone: the `paper` config's planner, no routing (the run's model and critic)
     routed        the run's own planner and routing (the `cpu` config's: MCPlanner + the routing layer)
@@ -12,6 +12,17 @@ share of the routed planner's success on a PointMaze dataset:
     routed_inverse_ahead8
                   routed_inverse aiming at the plan's state 8 steps ahead (planner.track_ahead 8, chosen on
                   giant-navigate's evaluation seed 0 among 1, 4 and 8: the same successes, 12% shorter episodes)
+    routed_actions
+                  the routed decisions executing the plan's own actions (planner.execute 'actions'): the
+                  direct-action row beside a planning that executes through the inverse model (AntMaze's)
+    model_out_inverse
+                  the routed decisions, each step executing the inverse model toward the dense level's target
+                  instead of the plan's state (controller 'target'): the model-out row where actions are torques
+
+--planning NAME takes the planner and routing of a named config (with its presets for the run's dataset) for the
+rows that use the run's own. With --out, each finished planner is written at once and a killed run resumes: the
+planners in --out (same dataset, seed, episodes and runs) are kept, the one in progress continues from its
+finished episodes (kept in OUT.progress/).
 
     python bench/planners.py --checkpoint RUN [RUN ...] --eval-seed 1 [--episodes 50]
         --out docs/results/planners_pointmaze-medium-navigate-v0.json
@@ -20,6 +31,7 @@ share of the routed planner's success on a PointMaze dataset:
 Writes per planner: per-task success, overall mean +- std over the runs (training seeds), mean episode length.
 """
 
+import os
 import sys
 import time
 
@@ -42,15 +54,20 @@ PLANNERS = {  # name -> (named config whose planning it uses, or None for the ru
     'as_published_inverse': ('paper', 'model', INVERSE),
     'routed_inverse': (None, 'model', INVERSE),
     'routed_inverse_ahead8': (None, 'model', INVERSE | {'planner.track_ahead': 8}),
+    'routed_actions': (None, 'model', {'planner.execute': 'actions'}),
+    'model_out_inverse': (None, 'target', INVERSE),
 }
 DEFAULT_PLANNERS = ('as_published', 'routed', 'model_out')
 
 
-def one_planner(runs, named, controller, overrides, episodes, seed):
-    per_run = []
+def one_planner(runs, named, controller, overrides, episodes, seed, progress_dir=None):
+    """One planner's row over the runs; each run's finished episodes are kept in `progress_dir` (when given)
+    until the row is returned."""
+    per_run, progress_files = [], []
     for trained in runs:
-        config = configs.planning_of(trained.config, overrides, named)
-        result, _, _ = evaluate(trained, TASKS, episodes, seed, config, False, controller)
+        config = configs.planning_of(trained.config, overrides, named, trained.dataset)
+        result, _, _ = evaluate(trained, TASKS, episodes, seed, config, False, controller, progress_dir=progress_dir)
+        progress_files.append(result.pop('progress_file', None))
         per_run.append(result)
         print(f'  seed {trained.config.train.seed}: {result["overall_success"]:.1f}%', flush=True)
     return {
@@ -59,7 +76,7 @@ def one_planner(runs, named, controller, overrides, episodes, seed):
         'named_config': named,
         'controller': controller,
         'overrides': overrides or {},
-    }
+    }, [f for f in progress_files if f]
 
 
 def merge(paths):
@@ -108,11 +125,25 @@ def _merged_planner(parts):
     return out
 
 
+def _resumed_rows(path, header):
+    """The planners already in `path` when it was written for the same `header`, else none."""
+    if not path or not os.path.exists(path):
+        return {}
+    done = read_json(path)
+    return done.get('planners', {}) if all(done.get(k) == v for k, v in header.items()) else {}
+
+
 def main():
     p = run_parser(__doc__, many=True, checkpoint_required=False)
     p.add_argument('--eval-seed', type=int, default=1, help='default 1: a seed no setting was tuned on')
     p.add_argument('--episodes', type=int, default=50, help='per task (OGBench: 50)')
     p.add_argument('--planners', nargs='+', default=list(DEFAULT_PLANNERS), choices=list(PLANNERS))
+    p.add_argument(
+        '--planning',
+        default=None,
+        choices=sorted(configs.NAMED),
+        help="the rows that plan as the run does take this named config's planner and routing (default: the run's)",
+    )
     p.add_argument(
         '--merge', nargs='+', default=None, metavar='JSON', help='join files of other seeds or planners into --out'
     )
@@ -126,24 +157,32 @@ def main():
         raise SystemExit('--checkpoint RUN [RUN ...] is required (or --merge A.json B.json --out F.json)')
     t0 = time.time()
     runs = [load_trained(d) for d in args.checkpoint]
-    if not runs[0].dataset.startswith('pointmaze'):
-        raise SystemExit('bench/planners.py compares on PointMaze, where an action is a velocity')
-    rows = {}
-    for name in args.planners:
-        print(name, flush=True)
-        rows[name] = one_planner(runs, *PLANNERS[name], args.episodes, args.eval_seed)
-        print(f'{name}: {rows[name]["overall_success_mean"]:.1f} +- {rows[name]["overall_success_std"]:.1f}%')
-    out = {
+    header = {
         'dataset': runs[0].dataset,
         'eval_seed': args.eval_seed,
         'episodes_per_task': args.episodes,
         'seeds': [r.config.train.seed for r in runs],
         'checkpoints': args.checkpoint,
         'checkpoint_steps': [r.step for r in runs],
-        'planners': rows,
-        'wall_minutes': round((time.time() - t0) / 60, 2),
-        **hardware.provenance(),
     }
+    rows = _resumed_rows(args.out, header)
+    progress_dir = f'{args.out}.progress' if args.out else None
+    for name in args.planners:
+        if name in rows:
+            print(f'{name}: {rows[name]["overall_success_mean"]:.1f}% (kept from {args.out})', flush=True)
+            continue
+        print(name, flush=True)
+        named, controller, overrides = PLANNERS[name]
+        row, finished = one_planner(
+            runs, named or args.planning, controller, overrides, args.episodes, args.eval_seed, progress_dir
+        )
+        rows[name] = row
+        print(f'{name}: {row["overall_success_mean"]:.1f} +- {row["overall_success_std"]:.1f}%', flush=True)
+        if args.out:
+            write_json(args.out, {**header, 'planners': rows, **hardware.provenance()})
+            for path in finished:  # the row holds every episode now
+                os.remove(path)
+    out = {**header, 'planners': rows, 'wall_minutes': round((time.time() - t0) / 60, 2), **hardware.provenance()}
     if args.out:
         write_json(args.out, out)
 

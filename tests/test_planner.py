@@ -180,6 +180,12 @@ def test_a_run_can_plan_as_published_with_the_paper_planner():
     assert config.planner.num_candidates == 4 and config.train == saved.train and config.model == saved.model
 
 
+def test_a_named_configs_planning_carries_its_presets_for_the_runs_dataset():
+    saved = configs.load('cpu', {'routing.waypoints': 8}, dataset='pointmaze-giant-navigate-v0')
+    assert configs.planning_of(saved, named='cpu', dataset='pointmaze-giant-navigate-v0').routing.waypoints == 4096
+    assert configs.planning_of(saved, named='cpu').routing.waypoints == 1024  # no dataset: no preset
+
+
 def test_presets_give_each_maze_its_waypoints_and_set_overrides_them():
     assert configs.load('cpu', dataset='pointmaze-medium-navigate-v0').routing.waypoints == 1024
     assert configs.load('cpu', dataset='pointmaze-large-stitch-v0').routing.waypoints == 2048

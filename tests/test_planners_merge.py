@@ -52,3 +52,39 @@ def test_merge_averages_over_seeds_and_keeps_each_planner_own_seeds(tmp_path):
         merge([a, a])
     with pytest.raises(SystemExit, match='differ in'):
         merge([a, write(tmp_path, 'd.json', 2, {}, episodes=20)])
+
+
+def test_a_killed_planners_run_keeps_the_finished_planners_and_runs_the_rest(tmp_path, monkeypatch):
+    import types
+
+    import planners
+
+    run = types.SimpleNamespace(
+        dataset='antmaze-medium-navigate-v0',
+        step=10000,
+        config=types.SimpleNamespace(train=types.SimpleNamespace(seed=0)),
+    )
+    monkeypatch.setattr(planners, 'load_trained', lambda d: run)
+    calls = []
+
+    def fake_planner(runs, named, controller, overrides, episodes, seed, progress_dir):
+        calls.append((named, controller, progress_dir))
+        finished = tmp_path / f'episodes_{len(calls)}.npz'
+        finished.write_bytes(b'')
+        row = planner_row(10.0 * len(calls), {'task1': 0.0}, 1.0)
+        return row | {'overall_success_mean': 0.0, 'overall_success_std': 0.0}, [str(finished)]
+
+    monkeypatch.setattr(planners, 'one_planner', fake_planner)
+    out = str(tmp_path / 'ant.json')
+    argv = ['planners.py', '--checkpoint', 'RUN', '--out', out, '--episodes', '2', '--planning', 'cpu', '--planners']
+    monkeypatch.setattr(sys, 'argv', [*argv, 'routed'])
+    planners.main()
+    monkeypatch.setattr(sys, 'argv', [*argv, 'routed', 'model_out_inverse'])
+    planners.main()  # routed is kept from the first call, not run again
+    assert calls == [('cpu', 'model', f'{out}.progress'), ('cpu', 'target', f'{out}.progress')]
+    written = json.load(open(out))
+    assert set(written['planners']) == {'routed', 'model_out_inverse'} and written['episodes_per_task'] == 2
+    assert not list(tmp_path.glob('episodes_*.npz'))  # each row's finished episodes are dropped once it is written
+    monkeypatch.setattr(sys, 'argv', [*argv[:5], '--episodes', '3', '--planning', 'cpu', '--planners', 'routed'])
+    planners.main()  # another episode count: nothing kept
+    assert len(calls) == 3 and set(json.load(open(out))['planners']) == {'routed'}

@@ -362,14 +362,14 @@ def load(name, overrides=None, dataset=None, method=Method.MCPLANNER):
     return config
 
 
-def planning_of(run_config, overrides=None, named=None):
+def planning_of(run_config, overrides=None, named=None, dataset=None):
     """The run's saved config with planning overrides applied: what a trained run plans with. Only planner.* and
     routing.* keys are accepted; training settings are fixed by the checkpoint. `named` (e.g. 'paper', the
-    paper's Alg. 2 without routing) takes the planner and routing sections of that named config instead of the
-    run's own, before the overrides."""
+    paper's Alg. 2 without routing) takes the planner and routing sections of that named config (with its presets
+    for `dataset`, the run's) instead of the run's own, before the overrides."""
     if named is not None:  # that config's planning, with the run's method's own planner choices as it trained
         method = run_config.train.method
-        base = load(named, method=method)
+        base = load(named, dataset=dataset, method=method)
         data = _read(run_config.name) if run_config.name in NAMED else {}
         own = [k for k in method_overrides(data, method) if k.partition('.')[0] in PLANNING]
         kept = {k: getattr(getattr(run_config, k.partition('.')[0]), k.partition('.')[2]) for k in own}

@@ -54,7 +54,7 @@ def evaluate_runs(
     runs, plots_made, settings, progress_files = [], [], None, []
     for w_idx, workdir in enumerate(workdirs):
         trained = load_trained(workdir)
-        config = configs.planning_of(trained.config, overrides, planning)
+        config = configs.planning_of(trained.config, overrides, planning, trained.dataset)
         this = {
             'method': str(trained.config.train.method),
             **dataclasses.asdict(config.planner),
