@@ -1,11 +1,12 @@
 """Closed-loop success as a function of the planner's N (candidates), K (coarse times), r (refinement steps) and,
 with `--axes replan_every`, the environment steps between decisions.
 
-    python bench/planner_sweep.py --checkpoint RUN [RUN ...] [--episodes 10] [--axes ...] [--planning paper]
+    python bench/planner_sweep.py --checkpoint RUN [RUN ...] [--episodes 10] [--axes ...] [--planning paper|cpu]
                                   [--out docs/results/X.json]
 
-One axis at a time around the planner and routing the first run trained with (with `--planning paper`: the paper's
-Alg. 2 without routing, as `mcplanner eval --planning paper` plans; plus any --set): N in 1 4 16 32, K
+One axis at a time around the planner and routing the first run trained with (with `--planning NAME`: that named
+config's, with its presets for the run's dataset; `--planning paper`: the paper's Alg. 2 without routing, as
+`mcplanner eval --planning paper` plans; plus any --set): N in 1 4 16 32, K
 in 2 5 10, r in 0 2 4 (the default axes), the replanning interval in 1 2 4 8 16, each evaluated on tasks 1-5 with
 the same episodes (same env seeds) and the same trained runs. K only moves the plan when candidates are scored on
 the chain (planner.endpoint = chain: the plan is G(G(x1, 1, t_{K-1}), t_{K-1}, 0)); with the jump it changes only
@@ -134,7 +135,12 @@ def main():
     p.add_argument('--checkpoint', nargs='+', required=True, metavar='RUN')
     p.add_argument('--episodes', type=int, default=10, help='episodes per task (default 10)')
     p.add_argument('--eval-seed', type=int, default=0)
-    p.add_argument('--planning', choices=['run', 'paper'], default='run', help="the run's planner, or Alg. 2 alone")
+    p.add_argument(
+        '--planning',
+        choices=['run', *configs.NAMED],
+        default='run',
+        help="the run's planner, or a named config's with its presets for the run's dataset (paper: Alg. 2 alone)",
+    )
     p.add_argument('--set', dest='overrides', action='append', default=[], metavar='SECTION.KEY=VALUE')
     p.add_argument('--axes', nargs='+', default=list(DEFAULT_AXES), choices=list(AXES))
     p.add_argument('--out', default=None, help='JSON path; the PNG goes beside it')
