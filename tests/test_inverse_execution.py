@@ -115,3 +115,23 @@ def test_the_target_controller_drives_the_inverse_model_toward_the_routers_targe
         closed_loop.run_episodes(
             [env], [{}], make_planner(trained), trained.normalizer, jax.random.PRNGKey(0), 3, False, 'target'
         )
+
+
+def test_an_inverse_phase_refuses_a_kept_model_that_computes_another_function(tmp_path):
+    from mcplanner.data.normalizer import Normalizer
+    from mcplanner.training.inverse_loop import load_inverse, train_inverse
+
+    rng = np.random.default_rng(0)
+    obs, act = rng.normal(size=(200, 3)).astype(np.float32), rng.normal(size=(200, 2)).astype(np.float32)
+    terminals = np.zeros(200, bool)
+    terminals[99::100] = True
+    norm = Normalizer.fit(obs, act)
+    config = configs.load('tiny', {'inverse.max_gap': '4'})
+    args = (obs, act, terminals, norm, str(tmp_path))
+    assert train_inverse(config, *args, show_progress=False)['inverse_steps'] == 20
+    assert train_inverse(config, *args, show_progress=False)['inverse_minutes_this_call'] == 0.0  # finished: kept
+    with pytest.raises(UserError, match=r'max_gap 4; the config asks for inverse.max_gap=8\. Delete'):
+        train_inverse(configs.load('tiny', {'inverse.max_gap': '8'}), *args, show_progress=False)
+    longer = configs.load('tiny', {'inverse.max_gap': '4', 'inverse.steps': '30'})
+    assert train_inverse(longer, *args, show_progress=False)['inverse_steps'] == 30  # more steps: resumed
+    assert load_inverse(str(tmp_path))[0].max_gap == 4

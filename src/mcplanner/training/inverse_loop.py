@@ -2,10 +2,15 @@
 `inverse.steps` regression updates at `inverse.batch_size` into RUN/inverse, after the critic's phase and before
 the trajectory model's. Resuming is exact: every chunk's batches are a pure function of (seed, step)."""
 
-import jax
+import dataclasses
+import functools
 
-from mcplanner import run_folder
+import jax
+import numpy as np
+
+from mcplanner import configs, run_folder
 from mcplanner.data.sampler import PairSampler
+from mcplanner.errors import UserError
 from mcplanner.methods import inverse_dynamics
 from mcplanner.training import checkpoint, phase
 
@@ -34,8 +39,26 @@ def train_inverse(config, observations, actions, terminals, normalizer, workdir,
         config_key='inverse',
     )
     batches = lambda: (PairSampler(observations, actions, terminals, normalizer, ic.max_gap), seed, 11)  # noqa: E731
-    steps, minutes = phase.train(spec, state, inverse_dynamics.step, ic, batches, record, show_progress, mesh)
+    check = functools.partial(_check_saved, inverse_dir(workdir), record['inverse_config'])
+    steps, minutes = phase.train(spec, state, inverse_dynamics.step, ic, batches, record, show_progress, mesh, check)
     return {'inverse_steps': steps, 'inverse_minutes_this_call': round(minutes, 3)}
+
+
+# What the model computes; steps may grow (a resumed phase trains on), lr and batch_size shape only its updates.
+_FIXED = ('hidden', 'max_gap', 'xy_target')
+
+
+def _check_saved(folder, wanted, mngr):
+    """UserError where the inverse model kept in `folder` computes another function than `wanted` asks for."""
+    saved = {**dataclasses.asdict(configs.InverseConfig()), **checkpoint.restore_record(mngr)[0]['inverse_config']}
+    differ = [k for k in _FIXED if list(np.atleast_1d(saved[k])) != list(np.atleast_1d(wanted[k]))]
+    if differ:
+        have = ', '.join(f'{k} {saved[k]}' for k in differ)
+        ask = ' '.join(f'inverse.{k}={wanted[k]}' for k in differ)
+        raise UserError(
+            f'{folder} holds an inverse model with {have}; the config asks for {ask}. Delete that folder to train '
+            'a new one, or train into another --workdir'
+        )
 
 
 def load_inverse(workdir):
@@ -43,8 +66,6 @@ def load_inverse(workdir):
     found = phase.saved(inverse_dir(workdir))
     if found is None:
         return None
-    from mcplanner import configs
-
     mngr, record = found
     saved = configs.from_dict({'inverse': record['inverse_config']})
     state, _, _ = checkpoint.restore(mngr, _fresh(saved, record['obs_dim'], record['act_dim']))
