@@ -198,9 +198,10 @@ def test_presets_give_each_maze_its_waypoints_and_set_overrides_them():
 def test_the_ant_trains_with_the_ode_anchor_and_the_point_without():
     ant = configs.load('cpu', dataset='antmaze-giant-stitch-v0')
     assert ant.train.lambda_ode == 1.0 and ant.routing.waypoints == 4096
-    # The ant walks toward the plan's state 16 steps on through an inverse model of xy offsets up to 16 steps.
-    assert (ant.inverse.max_gap, ant.inverse.xy_target, ant.planner.execute) == (16, True, 'inverse')
-    assert (ant.planner.track_ahead, ant.routing.edge) == (16, 16) and configs.executes_inverse(ant)
+    # The ant walks toward the plan's state 24 steps on through an inverse model of xy offsets up to 32 steps.
+    assert (ant.inverse.max_gap, ant.inverse.xy_target, ant.planner.execute) == (32, True, 'inverse')
+    assert (ant.planner.track_ahead, ant.routing.edge, ant.inverse.steps) == (24, 16, 100000)
+    assert configs.executes_inverse(ant)
     point = configs.load('cpu', dataset='pointmaze-giant-navigate-v0')
     assert (point.planner.execute, point.inverse.xy_target, point.routing.edge) == ('actions', False, 8)
     assert configs.load('cpu', dataset='antmaze-medium-navigate-v0').routing.waypoints == 1024
