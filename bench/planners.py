@@ -127,10 +127,10 @@ def _merged_planner(parts):
 
 def _resumed_rows(path, header):
     """The planners already in `path` when it was written for the same `header`, else none."""
-    if not path or not os.path.exists(path):
+    done = read_json(path) if path else None
+    if done is None or any(done.get(k) != v for k, v in header.items()):
         return {}
-    done = read_json(path)
-    return done.get('planners', {}) if all(done.get(k) == v for k, v in header.items()) else {}
+    return done.get('planners', {})
 
 
 def main():
@@ -179,12 +179,10 @@ def main():
         rows[name] = row
         print(f'{name}: {row["overall_success_mean"]:.1f} +- {row["overall_success_std"]:.1f}%', flush=True)
         if args.out:
-            write_json(args.out, {**header, 'planners': rows, **hardware.provenance()})
+            minutes = round((time.time() - t0) / 60, 2)
+            write_json(args.out, {**header, 'planners': rows, 'wall_minutes': minutes, **hardware.provenance()})
             for path in finished:  # the row holds every episode now
                 os.remove(path)
-    out = {**header, 'planners': rows, 'wall_minutes': round((time.time() - t0) / 60, 2), **hardware.provenance()}
-    if args.out:
-        write_json(args.out, out)
 
 
 if __name__ == '__main__':

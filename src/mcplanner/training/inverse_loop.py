@@ -2,11 +2,9 @@
 `inverse.steps` regression updates at `inverse.batch_size` into RUN/inverse, after the critic's phase and before
 the trajectory model's. Resuming is exact: every chunk's batches are a pure function of (seed, step)."""
 
-import dataclasses
 import functools
 
 import jax
-import numpy as np
 
 from mcplanner import configs, run_folder
 from mcplanner.data.sampler import PairSampler
@@ -39,7 +37,7 @@ def train_inverse(config, observations, actions, terminals, normalizer, workdir,
         config_key='inverse',
     )
     batches = lambda: (PairSampler(observations, actions, terminals, normalizer, ic.max_gap), seed, 11)  # noqa: E731
-    check = functools.partial(_check_saved, inverse_dir(workdir), record['inverse_config'])
+    check = functools.partial(_check_saved, inverse_dir(workdir), ic)
     steps, minutes = phase.train(spec, state, inverse_dynamics.step, ic, batches, record, show_progress, mesh, check)
     return {'inverse_steps': steps, 'inverse_minutes_this_call': round(minutes, 3)}
 
@@ -49,12 +47,13 @@ _FIXED = ('hidden', 'max_gap', 'xy_target')
 
 
 def _check_saved(folder, wanted, mngr):
-    """UserError where the inverse model kept in `folder` computes another function than `wanted` asks for."""
-    saved = {**dataclasses.asdict(configs.InverseConfig()), **checkpoint.restore_record(mngr)[0]['inverse_config']}
-    differ = [k for k in _FIXED if list(np.atleast_1d(saved[k])) != list(np.atleast_1d(wanted[k]))]
+    """UserError where the inverse model kept in `folder` computes another function than `wanted` (an
+    InverseConfig) asks for."""
+    saved = configs.from_dict({'inverse': checkpoint.restore_record(mngr)[0]['inverse_config']}).inverse
+    differ = [k for k in _FIXED if getattr(saved, k) != getattr(wanted, k)]
     if differ:
-        have = ', '.join(f'{k} {saved[k]}' for k in differ)
-        ask = ' '.join(f'inverse.{k}={wanted[k]}' for k in differ)
+        have = ', '.join(f'{k} {getattr(saved, k)}' for k in differ)
+        ask = ' '.join(f'inverse.{k}={getattr(wanted, k)}' for k in differ)
         raise UserError(
             f'{folder} holds an inverse model with {have}; the config asks for {ask}. Delete that folder to train '
             'a new one, or train into another --workdir'
