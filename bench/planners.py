@@ -27,18 +27,24 @@ finished episodes (kept in OUT.progress/).
     python bench/planners.py --checkpoint RUN [RUN ...] --eval-seed 1 [--episodes 50]
         --out docs/results/planners_pointmaze-medium-navigate-v0.json
     python bench/planners.py --merge A.json B.json --out F.json   (files of other training seeds, same episodes)
+        [--eval-out docs/results/eval_antmaze-medium-navigate-v0.json]
 
-Writes per planner: per-task success, overall mean +- std over the runs (training seeds), mean episode length.
+Writes per planner: per-task success (also per seed), overall mean +- std over the runs (training seeds), mean
+episode length. --eval-out also writes one planner's row (--eval-row, default routed: the run's own planner) in
+the schema of `mcplanner eval`'s results (docs/results/eval_<dataset>.json), training minutes read from the runs.
 """
 
+import dataclasses
 import os
 import sys
 import time
 
 import numpy as np
 
-from mcplanner import configs, hardware
+from mcplanner import configs, hardware, run_folder
+from mcplanner.cli.report_cmd import KEYS
 from mcplanner.evaluation.protocol import evaluate
+from mcplanner.evaluation.report import summarize, train_minutes
 from mcplanner.storage import read_json, write_json
 from mcplanner.training.components import load_trained
 
@@ -72,6 +78,7 @@ def one_planner(runs, named, controller, overrides, episodes, seed, progress_dir
         print(f'  seed {trained.config.train.seed}: {result["overall_success"]:.1f}%', flush=True)
     return {
         **seed_summary(per_run),
+        'per_seed_task_success': [r['per_task_success'] for r in per_run],
         'coarse_used_fraction': float(np.mean([r['coarse_used_fraction'] for r in per_run])),
         'named_config': named,
         'controller': controller,
@@ -112,6 +119,7 @@ def _merged_planner(parts):
     per_seed = [x for p in rows for x in p['per_seed']]
     tasks = rows[0]['per_task_success']
     out = {
+        'per_seed_task_success': [t for p in rows for t in seed_tasks(p)],
         **{k: v for k, v in rows[0].items() if k in ('named_config', 'controller', 'overrides')},
         'per_task_success': {t: weighted([p['per_task_success'][t] for p in rows]) for t in tasks},
         'overall_success_mean': float(np.mean(per_seed)),
@@ -123,6 +131,54 @@ def _merged_planner(parts):
     if all('coarse_used_fraction' in p for p in rows):  # files written before the key existed lack it
         out['coarse_used_fraction'] = weighted([p['coarse_used_fraction'] for p in rows])
     return out
+
+
+def seed_tasks(row):
+    """A planner row's per-task success of each training seed (a one-seed row written without the key: its own)."""
+    if 'per_seed_task_success' in row:
+        return row['per_seed_task_success']
+    if len(row['per_seed']) == 1:
+        return [row['per_task_success']]
+    raise SystemExit('--eval-out: a row of several seeds without per_seed_task_success; merge the per-seed files')
+
+
+def eval_summary(planners_file, name):
+    """Planner `name` of a planners file as `mcplanner eval` writes its results (report.summarize), with the
+    training minutes and the planning settings read from the run folders."""
+    if name not in planners_file['planners']:
+        raise SystemExit(f'--eval-row {name}: the file has only {", ".join(planners_file["planners"])}')
+    row = planners_file['planners'][name]
+    seeds = row.get('seeds', planners_file['seeds'])
+    folders = dict(zip(planners_file['seeds'], planners_file['checkpoints'], strict=True))
+    runs = [
+        {
+            'train_seed': s,
+            'workdir': folders[s],
+            'train_minutes': train_minutes(folders[s]),
+            'per_task_success': tasks,
+            'overall_success': overall,
+            'eval_minutes': minutes,
+        }
+        for s, tasks, overall, minutes in zip(seeds, seed_tasks(row), row['per_seed'], row['eval_minutes'], strict=True)
+    ]
+    saved = configs.from_dict(read_json(run_folder.path(folders[seeds[0]], run_folder.CONFIG)))
+    planning = configs.planning_of(saved, row['overrides'], row['named_config'], planners_file['dataset'])
+    settings = {
+        'method': str(saved.train.method),
+        **dataclasses.asdict(planning.planner),
+        'routing': dataclasses.asdict(planning.routing),
+    }
+    measured = planners_file.get('merged_from', {}).values() or [planners_file['command']]
+    summary = summarize(
+        runs,
+        planners_file['dataset'],
+        saved.name,
+        settings,
+        planners_file['eval_seed'],
+        planners_file['episodes_per_task'],
+        ' && '.join(measured),
+    )
+    return {k: summary[k] for k in KEYS} | {'planners_row': name, 'mean_length': row['mean_length']}
 
 
 def _resumed_rows(path, header):
@@ -147,11 +203,15 @@ def main():
     p.add_argument(
         '--merge', nargs='+', default=None, metavar='JSON', help='join files of other seeds or planners into --out'
     )
+    p.add_argument('--eval-out', default=None, help="also write --eval-row in `mcplanner eval`'s results schema here")
+    p.add_argument('--eval-row', default='routed', choices=list(PLANNERS), help='the planner --eval-out writes')
     args = p.parse_args()
     if args.merge:
         if not args.out:
             raise SystemExit('--merge needs --out F.json')
         write_json(args.out, merge(args.merge))
+        if args.eval_out:
+            write_json(args.eval_out, eval_summary(read_json(args.out), args.eval_row))
         return
     if not args.checkpoint:
         raise SystemExit('--checkpoint RUN [RUN ...] is required (or --merge A.json B.json --out F.json)')
@@ -183,6 +243,8 @@ def main():
             write_json(args.out, {**header, 'planners': rows, 'wall_minutes': minutes, **hardware.provenance()})
             for path in finished:  # the row holds every episode now
                 os.remove(path)
+    if args.out and args.eval_out:
+        write_json(args.eval_out, eval_summary(read_json(args.out), args.eval_row))
 
 
 if __name__ == '__main__':

@@ -88,3 +88,35 @@ def test_a_killed_planners_run_keeps_the_finished_planners_and_runs_the_rest(tmp
     monkeypatch.setattr(sys, 'argv', [*argv[:5], '--episodes', '3', '--planning', 'cpu', '--planners', 'routed'])
     planners.main()  # another episode count: nothing kept
     assert len(calls) == 3 and set(json.load(open(out))['planners']) == {'routed'}
+
+
+def test_eval_out_writes_a_planner_row_in_the_eval_results_schema(tmp_path):
+    """Per-seed files merged, then one row as `mcplanner eval` writes results: per-task std over the seeds,
+    training minutes from each run folder, the planning settings of the run's config with the row's overrides."""
+    from mcplanner import configs
+    from mcplanner.cli.report_cmd import KEYS
+    from planners import eval_summary
+
+    for seed, minutes in ((0, 60.0), (1, 90.5)):
+        run = tmp_path / 'runs' / f'cpu-seed{seed}'
+        run.mkdir(parents=True)
+        config = configs.load('cpu', dataset='antmaze-medium-navigate-v0').to_dict()
+        (run / 'config.json').write_text(json.dumps(config | {'dataset': 'antmaze-medium-navigate-v0'}))
+        (run / 'train_clock.json').write_text(json.dumps({'minutes': minutes}))
+    row = planner_row(70.0, {'task1': 60.0, 'task2': 80.0}, 600.0) | {'overrides': {'planner.replan_every': 4}}
+    a = write(tmp_path, 'a.json', 0, {'routed': row})
+    b = write(tmp_path, 'b.json', 1, {'routed': row | planner_row(90.0, {'task1': 100.0, 'task2': 80.0}, 400.0)})
+    merged = merge([a, b])
+    merged['checkpoints'] = [str(tmp_path / 'runs' / f'cpu-seed{s}') for s in (0, 1)]
+    merged['dataset'] = 'antmaze-medium-navigate-v0'
+    out = eval_summary(merged, 'routed')
+    assert set(KEYS) <= set(out) and out['planners_row'] == 'routed'
+    assert (out['overall_success_mean'], out['overall_success_std']) == (80.0, 10.0)
+    assert out['per_task_success'] == {'task1': 80.0, 'task2': 80.0}
+    assert out['per_task_success_std'] == {'task1': 20.0, 'task2': 0.0}
+    assert out['train_minutes'] == [60.0, 90.5] and out['eval_seed'] == 1 and out['config'] == 'cpu'
+    assert out['planner']['replan_every'] == 4 and out['planner']['execute'] == 'inverse'  # the ant's preset kept
+    assert out['command'] == 'python bench/planners.py a.json && python bench/planners.py b.json'
+    assert out['paper_mcplanner'] == 72 and out['best_published'] == 96
+    with pytest.raises(SystemExit, match='has only routed'):
+        eval_summary(merged, 'model_out')
