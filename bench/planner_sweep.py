@@ -76,6 +76,44 @@ def plot(path, rows, axes_run):
     plt.close(fig)
 
 
+def binomial_se(row, episodes):
+    """Standard error (%) of a success rate measured on `episodes` episodes."""
+    p = row['overall_success_mean'] / 100.0
+    return 100.0 * float(np.sqrt(p * (1.0 - p) / episodes))
+
+
+def plot_overlay(path, sweeps, labels):
+    """Sweep files `sweeps` (read JSON) on shared panels, one per axis they share, one line each."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    axes_run = [a for a in AXES if all(any(r['axis'] == a for r in f['rows']) for f in sweeps)]
+    if not axes_run:
+        raise UserError('--plot: the files share no axis; pass sweeps of the same axes')
+    fig, axes = plt.subplots(1, len(axes_run), figsize=(4.5 * len(axes_run), 3.4), sharey=True, squeeze=False)
+    for ax, axis in zip(axes[0], axes_run, strict=True):
+        for f, label in zip(sweeps, labels, strict=True):
+            pts = [r for r in f['rows'] if r['axis'] == axis]
+            n = 5 * f['episodes_per_task'] * len(f['checkpoints'])
+            x = [r['value'] for r in pts]
+            se = [binomial_se(r, n) for r in pts]
+            ax.errorbar(x, [r['overall_success_mean'] for r in pts], yerr=se, marker='o', capsize=3, label=label)
+        ax.set_xlabel(LABELS[axis])
+        ax.set_xticks(x)
+        ax.set_ylim(-3, 103)
+        ax.grid(alpha=0.3)
+    first = sweeps[0]
+    axes[0][0].set_ylabel('success (%)')
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle(f'{first["dataset"]}, eval seed {first["eval_seed"]}: success +- binomial s.e.', fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format='png', dpi=110)
+    plt.close(fig)
+
+
 def planner_json(pc):
     """A planner config as its JSON row stores it: tuples as lists, enums as strings."""
     return json.loads(json.dumps(dataclasses.asdict(pc), default=str))
@@ -132,7 +170,7 @@ def sweep_json(header, rows, minutes_before, t0, complete):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument('--checkpoint', nargs='+', required=True, metavar='RUN')
+    p.add_argument('--checkpoint', nargs='+', default=None, metavar='RUN')
     p.add_argument('--episodes', type=int, default=10, help='episodes per task (default 10)')
     p.add_argument('--eval-seed', type=int, default=0)
     p.add_argument(
@@ -143,8 +181,14 @@ def main():
     )
     p.add_argument('--set', dest='overrides', action='append', default=[], metavar='SECTION.KEY=VALUE')
     p.add_argument('--axes', nargs='+', default=list(DEFAULT_AXES), choices=list(AXES))
-    p.add_argument('--out', default=None, help='JSON path; the PNG goes beside it')
+    p.add_argument('--out', default=None, help='JSON path; the PNG goes beside it (with --plot: the PNG)')
+    p.add_argument('--plot', nargs='+', default=None, metavar='JSON', help='draw these sweeps together into --out')
+    p.add_argument('--labels', nargs='+', default=None, help="with --plot: one per file (default: the files' names)")
     args = p.parse_args()
+    if args.plot:
+        return overlay(args)
+    if not args.checkpoint:
+        raise UserError('--checkpoint RUN [RUN ...] is required (or --plot A.json B.json --out F.png)')
     t0 = time.time()
     runs = [load_trained(d) for d in args.checkpoint]
     named = None if args.planning == 'run' else args.planning
@@ -170,6 +214,24 @@ def main():
     if args.out:
         write_json(args.out, sweep_json(header, rows, minutes_before, t0, complete=True))
         plot(args.out.rsplit('.', 1)[0] + '.png', rows, args.axes)
+
+
+def overlay(args):
+    """--plot: the sweep files drawn together into --out."""
+    if not args.out or not args.out.endswith('.png'):
+        raise UserError('--plot needs --out F.png')
+    labels = args.labels or [path.rsplit('/', 1)[-1].removesuffix('.json') for path in args.plot]
+    if len(labels) != len(args.plot):
+        raise UserError(f'--labels: {len(labels)} labels for {len(args.plot)} files; pass one per file')
+    sweeps = []
+    for path in args.plot:
+        sweep = read_json(path)
+        if sweep is None:
+            raise UserError(f'--plot {path}: no such file; pass JSON files that planner_sweep.py wrote')
+        sweeps.append(sweep)
+    if len({s['dataset'] for s in sweeps}) > 1:
+        raise UserError('--plot: the files are sweeps of different datasets; draw each dataset on its own')
+    plot_overlay(args.out, sweeps, labels)
 
 
 def sweep_plan(base, axes):

@@ -38,6 +38,36 @@ def test_plot_has_a_panel_per_axis(tmp_path):
         assert f.read(8) == b'\x89PNG\r\n\x1a\n'
 
 
+def test_overlay_draws_sweeps_of_one_dataset_together_with_binomial_errors(tmp_path, monkeypatch):
+    def sweep(name, means, dataset='antmaze-medium-navigate-v0'):
+        rows = [
+            {'axis': 'replan_every', 'value': v, 'overall_success_mean': m} for v, m in zip((1, 8), means, strict=True)
+        ]
+        out = {'dataset': dataset, 'eval_seed': 0, 'episodes_per_task': 4, 'checkpoints': ['r'], 'rows': rows}
+        (tmp_path / name).write_text(json.dumps(out))
+        return str(tmp_path / name)
+
+    assert planner_sweep.binomial_se({'overall_success_mean': 50.0}, 100) == pytest.approx(5.0)
+    assert planner_sweep.binomial_se({'overall_success_mean': 0.0}, 20) == 0.0
+    a, b = sweep('a.json', (85.0, 75.0)), sweep('b.json', (0.0, 0.0))
+    png = str(tmp_path / 'both.png')
+    monkeypatch.setattr(
+        sys, 'argv', ['planner_sweep.py', '--plot', a, b, '--labels', 'states', 'torques', '--out', png]
+    )
+    planner_sweep.main()
+    with open(png, 'rb') as f:
+        assert f.read(8) == b'\x89PNG\r\n\x1a\n'
+    for argv, message in (
+        (['--plot', a, b, '--labels', 'one', '--out', png], '2 files'),
+        (['--plot', a, '--out', 'x.json'], 'needs --out F.png'),
+        (['--plot', a, sweep('c.json', (1.0, 2.0), 'pointmaze-giant-navigate-v0'), '--out', png], 'different datasets'),
+        (['--plot', str(tmp_path / 'gone.json'), '--out', png], 'no such file'),
+    ):
+        monkeypatch.setattr(sys, 'argv', ['planner_sweep.py', *argv])
+        with pytest.raises(UserError, match=message):
+            planner_sweep.main()
+
+
 class _Run:
     config = configs.load('cpu')
     dataset = 'pointmaze-medium-navigate-v0'
