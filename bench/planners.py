@@ -210,11 +210,12 @@ def main():
         if not args.out:
             raise SystemExit('--merge needs --out F.json')
         write_json(args.out, merge(args.merge))
-        if args.eval_out:
-            write_json(args.eval_out, eval_summary(read_json(args.out), args.eval_row))
+        write_eval(args)
         return
     if not args.checkpoint:
         raise SystemExit('--checkpoint RUN [RUN ...] is required (or --merge A.json B.json --out F.json)')
+    if args.eval_out and not args.out:
+        raise SystemExit('--eval-out writes a row of the --out file: pass --out F.json too')
     t0 = time.time()
     runs = [load_trained(d) for d in args.checkpoint]
     header = {
@@ -243,8 +244,14 @@ def main():
             write_json(args.out, {**header, 'planners': rows, 'wall_minutes': minutes, **hardware.provenance()})
             for path in finished:  # the row holds every episode now
                 os.remove(path)
-    if args.out and args.eval_out:
-        write_json(args.eval_out, eval_summary(read_json(args.out), args.eval_row))
+    write_eval(args)
+
+
+def write_eval(args):
+    """--eval-out: the --eval-row of the --out file just written, in the eval results schema."""
+    if args.eval_out:
+        written_by = hardware.provenance()['command']
+        write_json(args.eval_out, eval_summary(read_json(args.out), args.eval_row) | {'written_by': written_by})
 
 
 if __name__ == '__main__':

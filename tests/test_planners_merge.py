@@ -120,3 +120,12 @@ def test_eval_out_writes_a_planner_row_in_the_eval_results_schema(tmp_path):
     assert out['paper_mcplanner'] == 72 and out['best_published'] == 96
     with pytest.raises(SystemExit, match='has only routed'):
         eval_summary(merged, 'model_out')
+
+
+def test_eval_out_without_out_is_refused_before_any_run_is_loaded(monkeypatch):
+    import planners
+
+    monkeypatch.setattr(planners, 'load_trained', lambda d: pytest.fail('a run was loaded'))
+    monkeypatch.setattr(sys, 'argv', ['planners.py', '--checkpoint', 'RUN', '--eval-out', 'eval.json'])
+    with pytest.raises(SystemExit, match='pass --out F.json too'):
+        planners.main()
