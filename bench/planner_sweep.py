@@ -25,7 +25,7 @@ import numpy as np
 from mcplanner import configs, hardware
 from mcplanner.errors import UserError
 from mcplanner.evaluation.protocol import evaluate
-from mcplanner.storage import atomic_path, read_json, write_json
+from mcplanner.storage import read_json, write_json
 from mcplanner.training.components import load_trained
 
 AXES = {
@@ -53,10 +53,9 @@ def setting(base, axis, value):
 
 
 def plot(path, rows, axes_run):
-    import matplotlib
-
-    matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
+    from mcplanner.evaluation.plots import save_png
 
     fig, axes = plt.subplots(1, len(axes_run), figsize=(4 * len(axes_run), 3.2), sharey=True, squeeze=False)
     axes = axes[0]
@@ -70,10 +69,7 @@ def plot(path, rows, axes_run):
         ax.set_xticks(x)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel('success (%)')
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format='png', dpi=110)
-    plt.close(fig)
+    save_png(fig, path)
 
 
 def binomial_se(row, episodes):
@@ -84,10 +80,9 @@ def binomial_se(row, episodes):
 
 def plot_overlay(path, sweeps, labels):
     """Sweep files `sweeps` (read JSON) on shared panels, one per axis they share, one line each."""
-    import matplotlib
-
-    matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
+    from mcplanner.evaluation.plots import save_png
 
     axes_run = [a for a in AXES if all(any(r['axis'] == a for r in f['rows']) for f in sweeps)]
     if not axes_run:
@@ -108,10 +103,7 @@ def plot_overlay(path, sweeps, labels):
     axes[0][0].set_ylabel('success (%)')
     axes[0][0].legend(fontsize=8)
     fig.suptitle(f'{first["dataset"]}, eval seed {first["eval_seed"]}: success +- binomial s.e.', fontsize=9)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format='png', dpi=110)
-    plt.close(fig)
+    save_png(fig, path)
 
 
 def planner_json(pc):

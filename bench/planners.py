@@ -34,7 +34,6 @@ episode length. --eval-out also writes one planner's row (--eval-row, default ro
 the schema of `mcplanner eval`'s results (docs/results/eval_<dataset>.json), training minutes read from the runs.
 """
 
-import dataclasses
 import os
 import sys
 import time
@@ -44,7 +43,7 @@ import numpy as np
 from mcplanner import configs, hardware, run_folder
 from mcplanner.cli.report_cmd import KEYS
 from mcplanner.evaluation.protocol import evaluate
-from mcplanner.evaluation.report import summarize, train_minutes
+from mcplanner.evaluation.report import planning_settings, summarize, train_minutes
 from mcplanner.storage import read_json, write_json
 from mcplanner.training.components import load_trained
 
@@ -163,17 +162,12 @@ def eval_summary(planners_file, name):
     ]
     saved = configs.from_dict(read_json(run_folder.path(folders[seeds[0]], run_folder.CONFIG)))
     planning = configs.planning_of(saved, row['overrides'], row['named_config'], planners_file['dataset'])
-    settings = {
-        'method': str(saved.train.method),
-        **dataclasses.asdict(planning.planner),
-        'routing': dataclasses.asdict(planning.routing),
-    }
     measured = planners_file.get('merged_from', {}).values() or [planners_file['command']]
     summary = summarize(
         runs,
         planners_file['dataset'],
         saved.name,
-        settings,
+        planning_settings(planning),
         planners_file['eval_seed'],
         planners_file['episodes_per_task'],
         ' && '.join(measured),
@@ -209,8 +203,10 @@ def main():
     if args.merge:
         if not args.out:
             raise SystemExit('--merge needs --out F.json')
-        write_json(args.out, merge(args.merge))
-        write_eval(args)
+        merged = merge(args.merge)
+        write_json(args.out, merged)
+        if args.eval_out:
+            write_eval(args, merged)
         return
     if not args.checkpoint:
         raise SystemExit('--checkpoint RUN [RUN ...] is required (or --merge A.json B.json --out F.json)')
@@ -244,14 +240,14 @@ def main():
             write_json(args.out, {**header, 'planners': rows, 'wall_minutes': minutes, **hardware.provenance()})
             for path in finished:  # the row holds every episode now
                 os.remove(path)
-    write_eval(args)
+    if args.eval_out:  # the file holds every row, the ones kept from an earlier call included
+        write_eval(args, read_json(args.out))
 
 
-def write_eval(args):
-    """--eval-out: the --eval-row of the --out file just written, in the eval results schema."""
-    if args.eval_out:
-        written_by = hardware.provenance()['command']
-        write_json(args.eval_out, eval_summary(read_json(args.out), args.eval_row) | {'written_by': written_by})
+def write_eval(args, planners_file):
+    """--eval-out: the --eval-row of `planners_file` (what --out holds) in the eval results schema."""
+    written_by = hardware.provenance()['command']
+    write_json(args.eval_out, eval_summary(planners_file, args.eval_row) | {'written_by': written_by})
 
 
 if __name__ == '__main__':

@@ -35,6 +35,16 @@ def train_minutes(workdir):
     return round(total, 2)
 
 
+def planning_settings(config):
+    """A results file's `planner`: the method, the planner's settings and (under 'routing') the routing's, of a
+    Config as `configs.planning_of` gives it."""
+    return {
+        'method': str(config.train.method),
+        **dataclasses.asdict(config.planner),
+        'routing': dataclasses.asdict(config.routing),
+    }
+
+
 def evaluate_runs(
     workdirs,
     out_dir,
@@ -55,11 +65,7 @@ def evaluate_runs(
     for w_idx, workdir in enumerate(workdirs):
         trained = load_trained(workdir)
         config = configs.planning_of(trained.config, overrides, planning, trained.dataset)
-        this = {
-            'method': str(trained.config.train.method),
-            **dataclasses.asdict(config.planner),
-            'routing': dataclasses.asdict(config.routing),
-        }
+        this = planning_settings(config)
         if settings is not None and this != settings:
             raise UserError(
                 f'{workdir} plans with another method, planner or routing settings than {workdirs[0]}; evaluate '
