@@ -58,3 +58,41 @@ def test_every_source_at_every_stride_in_raw_units(tiny_run):
         if name == 'data':  # the windows themselves, back in raw units
             np.testing.assert_allclose(states, tm.normalizer.denorm_obs(batch.states), rtol=1e-6)
             np.testing.assert_allclose(actions, tm.normalizer.denorm_act(batch.actions), rtol=1e-6)
+
+
+def test_first_action_scores_against_the_data_mean():
+    from first_action import scored
+
+    data = np.zeros((2, 8, 1))
+    data[0], data[1] = 1.0, -1.0  # mean action 0: its MSE is 1 at every step
+    half = data * 0.5  # halfway to the data: MSE 0.25
+    rows = scored({'data': data, 'half': half, 'opposite': -data}, data)
+    assert rows['data mean'] == {'mse_step0': 1.0, 'mse_first_8': 1.0, 'explained_step0': 0.0, 'explained_first_8': 0.0}
+    assert rows['data']['explained_step0'] == 1.0 and rows['data']['mse_first_8'] == 0.0
+    assert rows['half']['mse_step0'] == 0.25 and rows['half']['explained_first_8'] == 0.75
+    assert rows['opposite']['explained_step0'] == -3.0  # MSE 4: worse than ignoring the state
+
+
+def test_first_action_asks_the_inverse_model_for_the_data_state_ahead(tiny_run):
+    """The inverse model is queried from each of the first 8 states toward the state `ahead` steps on, the gap
+    cut at the window's last state."""
+    import dataclasses
+
+    import jax.numpy as jnp
+
+    from first_action import compare, inverse_actions
+
+    tm = load_trained(tiny_run)
+
+    class GapNet:  # returns the gap it was asked for, in every action dimension
+        def apply(self, params, obs, target, gap):
+            return jnp.tile(gap[:, None].astype(jnp.float32), (1, tm.act_dim))
+
+    tm = dataclasses.replace(tm, inverse_net=GapNet(), inverse_params={})
+    h = tm.config.model.horizon
+    states = np.zeros((2, h, tm.obs_dim), np.float32)
+    out = inverse_actions(tm, states, 3)
+    gaps = np.minimum(np.arange(8) + 3, h - 1) - np.arange(8)
+    np.testing.assert_allclose(tm.normalizer.norm_act(out)[0, :, 0], gaps, rtol=1e-5)
+    rows = compare(tm, None, 3)
+    assert list(rows) == ['data mean', 'G(x1,1,0)', 'two-step chain', 'FM Euler 20', 'inverse model, 1 ahead']
