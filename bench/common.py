@@ -6,6 +6,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from mcplanner.configs import PlannerConfig
+
+REPLAN = PlannerConfig.replan_every  # the planner's default steps between decisions: one decision's executed actions
+
 
 def synthetic_batches(rng, batch_size, horizon, obs_dim, act_dim, strides=(1,)):
     """Update cost does not depend on the values, only on shapes: random normalized windows."""
@@ -122,15 +126,16 @@ def validation_queries(trained, windows, stride, q):
     return b, x1, condition(s, g, jnp.full(q, stride))
 
 
-def validation_plans(trained, dataset_dir, q):
-    """What plan_validity and object_validity compare, on the q queries of validation_queries at each stride:
+def validation_plans(trained, dataset_dir, q, strides=None):
+    """What plan_validity and object_validity compare, on the q queries of validation_queries at each stride
+    (`strides`: those of the run's to plan, default all):
     yields (stride, windows batch, source, states [q, H, obs], actions [q, H, act]) in raw units for the data,
     the straight-line prior, the one-step map G(x1, 1, 0), the two-step chain G(G(x1, 1, 0.2), 0.2, 0) and 20
     Euler steps of the FM denoiser."""
     from mcplanner.methods.flow_matching import euler_sample
 
     norm, windows, one = trained.normalizer, validation_windows(trained, dataset_dir), jnp.ones(q)
-    for stride in windows.strides:
+    for stride in windows.strides if strides is None else [k for k in windows.strides if k in strides]:
         b, x1, c = validation_queries(trained, windows, stride, q)
         G = lambda x, t, u, c=c: trained.gctm.G(trained.params, x, t * one, u * one, c)  # noqa: E731
         plans = {

@@ -30,9 +30,7 @@ from mcplanner.storage import write_json
 from mcplanner.training.components import load_trained
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
-from common import validation_parser, validation_plans  # noqa: E402
-
-REPLAN = 8  # the planner's default replanning interval (planner.replan_every)
+from common import REPLAN, validation_parser, validation_plans  # noqa: E402
 
 
 def errors(actions, data):
@@ -68,19 +66,16 @@ def scored(sources, data):
     return rows
 
 
-def compare(tm, dataset_dir, q, ahead=None):
+def compare(tm, dataset_dir, q, ahead):
     """{source: errors} of the plans' actions at stride 1 and (with one) the run's inverse model's, aimed `ahead`
-    steps on (default: the run's planner.track_ahead)."""
-    plans = {
-        name: (states, acts) for stride, _, name, states, acts in validation_plans(tm, dataset_dir, q) if stride == 1
-    }
+    steps on."""
+    plans = {name: (states, acts) for _, _, name, states, acts in validation_plans(tm, dataset_dir, q, strides=[1])}
     if not plans:
         raise SystemExit(f'{tm.workdir} was not trained at stride 1: the dense level it plans has no windows here')
     data_states, data = (np.asarray(a) for a in plans.pop('data'))
     plans.pop('prior')  # zero actions: a row no better than the data mean's
     sources = {name: np.asarray(acts) for name, (_, acts) in plans.items()}
     if tm.inverse_net is not None:
-        ahead = int(ahead or tm.config.planner.track_ahead)
         sources[f'inverse model, {ahead} ahead'] = inverse_actions(tm, data_states, ahead)
     return scored(sources, data)
 
@@ -90,7 +85,8 @@ def main():
     p.add_argument('--track-ahead', type=int, default=None, help="the inverse model's gap (default: the run's)")
     args = p.parse_args()
     tm = load_trained(args.checkpoint, args.step)
-    rows = compare(tm, args.dataset_dir, args.queries, args.track_ahead)
+    ahead = args.track_ahead or int(tm.config.planner.track_ahead)
+    rows = compare(tm, args.dataset_dir, args.queries, ahead)
     var0 = rows['data mean']['mse_step0']
     print(f"{tm.dataset}, step {tm.step}: the data mean action's MSE per dimension {var0:.3f} (raw units)")
     for name, r in rows.items():
@@ -104,7 +100,7 @@ def main():
             'step': tm.step,
             'dataset': tm.dataset,
             'queries': args.queries,
-            'track_ahead': args.track_ahead,
+            'track_ahead': ahead if tm.inverse_net is not None else None,
             'sources': rows,
             **hardware.provenance(),
         }

@@ -22,9 +22,7 @@ from mcplanner.storage import write_json
 from mcplanner.training.components import load_trained
 
 sys.path.insert(0, __file__.rsplit('/', 1)[0])
-from common import validation_parser, validation_plans  # noqa: E402
-
-REPLAN = 8  # the planner's default replanning interval (planner.replan_every)
+from common import REPLAN, validation_parser, validation_plans  # noqa: E402
 
 
 def main():

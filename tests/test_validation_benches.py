@@ -94,5 +94,5 @@ def test_first_action_asks_the_inverse_model_for_the_data_state_ahead(tiny_run):
     out = inverse_actions(tm, states, 3)
     gaps = np.minimum(np.arange(8) + 3, h - 1) - np.arange(8)
     np.testing.assert_allclose(tm.normalizer.norm_act(out)[0, :, 0], gaps, rtol=1e-5)
-    rows = compare(tm, None, 3)
+    rows = compare(tm, None, 3, 1)
     assert list(rows) == ['data mean', 'G(x1,1,0)', 'two-step chain', 'FM Euler 20', 'inverse model, 1 ahead']
