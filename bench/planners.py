@@ -12,6 +12,9 @@ the routed planner's success on a maze (PointMaze: as_published, routed, model_o
     routed_inverse_ahead8
                   routed_inverse aiming at the plan's state 8 steps ahead (planner.track_ahead 8, chosen on
                   giant-navigate's evaluation seed 0 among 1, 4 and 8: the same successes, 12% shorter episodes)
+    as_published_ahead24
+                  as_published_inverse aiming at the plan's state 24 steps ahead, as AntMaze's `cpu` preset
+                  tracks: Alg. 2 alone, its states followed by the ant's tracker
     routed_actions
                   the routed decisions executing the plan's own actions (planner.execute 'actions'): the
                   direct-action row beside a planning that executes through the inverse model (AntMaze's)
@@ -59,6 +62,7 @@ PLANNERS = {  # name -> (named config whose planning it uses, or None for the ru
     'as_published_inverse': ('paper', 'model', INVERSE),
     'routed_inverse': (None, 'model', INVERSE),
     'routed_inverse_ahead8': (None, 'model', INVERSE | {'planner.track_ahead': 8}),
+    'as_published_ahead24': ('paper', 'model', INVERSE | {'planner.track_ahead': 24}),
     'routed_actions': (None, 'model', {'planner.execute': 'actions'}),
     'model_out_inverse': (None, 'target', INVERSE),
 }

@@ -129,3 +129,22 @@ def test_eval_out_without_out_is_refused_before_any_run_is_loaded(monkeypatch):
     monkeypatch.setattr(sys, 'argv', ['planners.py', '--checkpoint', 'RUN', '--eval-out', 'eval.json'])
     with pytest.raises(SystemExit, match='pass --out F.json too'):
         planners.main()
+
+
+def test_every_planner_row_resolves_to_its_planning_on_the_ant():
+    """Each row's (named config, controller, overrides) gives a valid planning for an AntMaze run: rows of the
+    `paper` config plan without routing, the rest with the run's, and the tracked rows aim where they say."""
+    from planners import PLANNERS
+
+    from mcplanner import configs
+    from mcplanner.planners.closed_loop import CONTROLLERS
+
+    dataset = 'antmaze-medium-navigate-v0'
+    run = configs.load('cpu', dataset=dataset)
+    for name, (named, controller, overrides) in PLANNERS.items():
+        planning = configs.planning_of(run, overrides, named, dataset)
+        assert controller in CONTROLLERS, name
+        assert (planning.routing.waypoints == 0) == (named == 'paper'), name
+    alone = configs.planning_of(run, PLANNERS['as_published_ahead24'][2], 'paper', dataset)
+    assert (alone.planner.execute, alone.planner.track_ahead) == ('inverse', 24)
+    assert alone.planner.endpoint == 'chain'  # Alg. 2's own scoring, not the `cpu` preset's jump
