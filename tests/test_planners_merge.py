@@ -6,8 +6,11 @@ import sys
 
 import pytest
 
+from mcplanner import configs
+from mcplanner.planners.closed_loop import CONTROLLERS
+
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'bench'))
-from planners import merge  # noqa: E402
+from planners import PLANNERS, merge  # noqa: E402
 
 
 def planner_row(success, tasks, length):
@@ -134,11 +137,6 @@ def test_eval_out_without_out_is_refused_before_any_run_is_loaded(monkeypatch):
 def test_every_planner_row_resolves_to_its_planning_on_the_ant():
     """Each row's (named config, controller, overrides) gives a valid planning for an AntMaze run: rows of the
     `paper` config plan without routing, the rest with the run's, and the tracked rows aim where they say."""
-    from planners import PLANNERS
-
-    from mcplanner import configs
-    from mcplanner.planners.closed_loop import CONTROLLERS
-
     dataset = 'antmaze-medium-navigate-v0'
     run = configs.load('cpu', dataset=dataset)
     for name, (named, controller, overrides) in PLANNERS.items():
