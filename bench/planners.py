@@ -21,6 +21,11 @@ the routed planner's success on a maze (PointMaze: as_published, routed, model_o
     model_out_inverse
                   the routed decisions, each step executing the inverse model toward the dense level's target
                   instead of the plan's state (controller 'target'): the model-out row where actions are torques
+    routed_reach124, model_out_reach124
+                  routed and a model-out row with the router's reach at 124 steps (four dense windows: the coarse
+                  level plans the way to the waypoint) and without line of sight (the waypoint may lie round a
+                  corner): the model-out row walks the inverse model toward the router's waypoint itself
+                  (controller 'router'), never toward the coarse plan's subgoal. Where a straight line cannot go
 
 --planning NAME takes the planner and routing of a named config (with its presets for the run's dataset) for the
 rows that use the run's own. With --out, each finished planner is written at once and a killed run resumes: the
@@ -55,6 +60,7 @@ from common import run_parser, seed_summary  # noqa: E402
 
 TASKS = (1, 2, 3, 4, 5)
 INVERSE = {'planner.execute': 'inverse'}
+FAR = {'routing.reach': 124, 'routing.line_of_sight': False}  # waypoints beyond one dense window, round corners
 PLANNERS = {  # name -> (named config whose planning it uses, or None for the run's own; controller; overrides)
     'as_published': ('paper', 'model', None),
     'routed': (None, 'model', None),
@@ -65,6 +71,8 @@ PLANNERS = {  # name -> (named config whose planning it uses, or None for the ru
     'as_published_ahead24': ('paper', 'model', INVERSE | {'planner.track_ahead': 24}),
     'routed_actions': (None, 'model', {'planner.execute': 'actions'}),
     'model_out_inverse': (None, 'target', INVERSE),
+    'routed_reach124': (None, 'model', FAR),
+    'model_out_reach124': (None, 'router', INVERSE | FAR),
 }
 DEFAULT_PLANNERS = ('as_published', 'routed', 'model_out')
 

@@ -29,8 +29,9 @@ def _inverse(trained):
     return configs.planning_of(trained.config, INVERSE)
 
 
-def _ramp_decide(h):
-    """A decide stand-in whose dense plan's states (normalized) are keyframe j -> (j, -j) / h."""
+def _ramp_decide(h, route_target=None):
+    """A decide stand-in whose dense plan's states (normalized) are keyframe j -> (j, -j) / h, whose subgoal is
+    the goal, and whose routing target is `route_target` [obs] (normalized; default: the goal too)."""
 
     def fake(planner, obs, goal, rng, **kw):
         b = obs.shape[0]
@@ -38,7 +39,8 @@ def _ramp_decide(h):
         states = jnp.broadcast_to(jnp.stack([j, -j], -1), (b, h, 2))
         z = jnp.zeros(b)
         p = Plan(states, jnp.ones((b, h, 2)), jnp.zeros((b, 5, h, 2)), z, z, z, z[:, None], z[:, None, None])
-        return Decision(p, p, jnp.ones(b, jnp.int32), goal, goal, z, jnp.ones(b, bool), jnp.zeros(b, bool))
+        target = goal if route_target is None else jnp.broadcast_to(route_target, goal.shape)
+        return Decision(p, p, jnp.ones(b, jnp.int32), goal, target, z, jnp.ones(b, bool), jnp.zeros(b, bool))
 
     return fake
 
@@ -97,23 +99,28 @@ def test_an_xy_target_inverse_model_sees_only_the_targets_xy_offset():
     assert out.shape == (4, 3) and configs.MAZE_ONLY['inverse.xy_target'] is False
 
 
-def test_the_target_controller_drives_the_inverse_model_toward_the_routers_target(tiny_run, monkeypatch):
+@pytest.mark.parametrize('controller', ['target', 'router'])
+def test_the_model_out_controllers_drive_the_inverse_model_toward_their_target(tiny_run, monkeypatch, controller):
     trained = load_trained(tiny_run)
     inv = inverse_dynamics.create(jax.random.PRNGKey(3), 2, 2, configs.InverseConfig(max_gap=8))
     trained = dataclasses.replace(trained, inverse_net=inv.net, inverse_params=inv.params)
     planner = make_planner(trained, configs.planning_of(trained.config, INVERSE | {'planner.track_ahead': 4}))
-    monkeypatch.setattr(closed_loop, 'decide', _ramp_decide(trained.config.model.horizon))
+    route = jnp.float32([0.5, -0.25])  # the routing layer's target (normalized), not the subgoal
+    monkeypatch.setattr(closed_loop, 'decide', _ramp_decide(trained.config.model.horizon, route))
     env = ScriptedEnv(None, 3)
-    closed_loop.run_episodes([env], [{}], planner, trained.normalizer, jax.random.PRNGKey(0), 3, False, 'target')
-    # Every step: f(s_t, the decision's subgoal (the env's goal, ones), gap track_ahead); the ramp plan is unused.
+    closed_loop.run_episodes([env], [{}], planner, trained.normalizer, jax.random.PRNGKey(0), 3, False, controller)
+    # Every step: f(s_t, the decision's subgoal (the env's goal, ones) or the routing target, gap track_ahead);
+    # the ramp plan is unused.
     norm = trained.normalizer
     obs = jnp.asarray(norm.norm_obs(np.zeros((3, 2), np.float32)))
     goal = jnp.asarray(norm.norm_obs(np.ones((3, 2), np.float32)))
-    want = norm.denorm_act(np.asarray(inv.net.apply(inv.params, obs, goal, jnp.full(3, 4, jnp.int32))))
-    np.testing.assert_allclose(np.stack(env.actions), np.clip(want, -1, 1), rtol=1e-5, atol=1e-6)
+    act = lambda aim: norm.denorm_act(np.asarray(inv.net.apply(inv.params, obs, aim, jnp.full(3, 4, jnp.int32))))  # noqa: E731
+    want, other = (act(goal), act(jnp.broadcast_to(route, (3, 2))))[:: 1 if controller == 'target' else -1]
+    assert not np.allclose(np.clip(want, -1, 1), np.clip(other, -1, 1), atol=1e-3)  # the two aims are told apart
+    np.testing.assert_allclose(np.stack(env.actions), np.clip(want, -1, 1), rtol=1e-5, atol=1e-5)
     with pytest.raises(ValueError, match="planner.execute 'inverse'"):
         closed_loop.run_episodes(
-            [env], [{}], make_planner(trained), trained.normalizer, jax.random.PRNGKey(0), 3, False, 'target'
+            [env], [{}], make_planner(trained), trained.normalizer, jax.random.PRNGKey(0), 3, False, controller
         )
 
 

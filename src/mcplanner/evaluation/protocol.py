@@ -17,7 +17,7 @@ from mcplanner import configs
 from mcplanner.data.registry import MAZE_FAMILIES, get_spec
 from mcplanner.errors import UserError
 from mcplanner.evaluation import progress
-from mcplanner.planners.closed_loop import EpisodeLog, run_episodes
+from mcplanner.planners.closed_loop import INVERSE_CONTROLLERS, EpisodeLog, run_episodes
 from mcplanner.planners.planner import make_planner
 
 # Envs stepped together at most, per dataset family (absent: all of the protocol's episodes at once). A manipspace
@@ -172,9 +172,9 @@ def evaluate(
         raise UserError(f"controller 'line' steers a point by its xy velocity; {trained.dataset} is no PointMaze")
     t0 = time.time()  # the minutes include building the routing layer
     config = config or trained.config
-    if controller == 'target' and not configs.executes_inverse(config):
+    if controller in INVERSE_CONTROLLERS and not configs.executes_inverse(config):
         raise UserError(
-            "controller 'target' drives the inverse model toward the router's target; plan with "
+            f"controller {controller!r} drives the inverse model toward the router's target; plan with "
             '--set planner.execute=inverse'
         )
     planner = make_planner(trained, config)

@@ -29,6 +29,11 @@ executed.
 controller='target' is the same control row where the action is a torque (AntMaze), for a run executed through
 its inverse model: each step executes f(s_t, the dense level's target, track_ahead) instead of f(s_t, the plan's
 state track_ahead steps on, ...), so the GCTM's plan is never followed.
+
+controller='router' drives the inverse model toward the routing layer's target (Decision.target: the goal, or the
+waypoint the router picked) instead, even where the coarse plan made the dense level's subgoal: the model-out row
+for a routing whose reach spans more than one dense window, where the coarse level carries the route (with the
+committed reach the two targets coincide in nearly every decision).
 """
 
 import dataclasses
@@ -45,7 +50,9 @@ from mcplanner.planners.decision import decide
 
 FIRST_PLAN = ('dense', 'dense_actions', 'coarse', 'subgoal', 'stride', 'coarse_used')
 # the model's planned actions; a straight line toward the target (PointMaze); the inverse model toward the target
-CONTROLLERS = ('model', 'line', 'target')
+# (the inverse model toward the router's target, Decision.target)
+CONTROLLERS = ('model', 'line', 'target', 'router')
+INVERSE_CONTROLLERS = ('target', 'router')  # controllers that drive the run's inverse model
 
 
 @dataclasses.dataclass
@@ -93,6 +100,7 @@ class _Batch:
         self.plan_states = None  # [E, H, obs] normalized: the dense plans, for inverse-dynamics actions
         self.step_actions = None  # [E, act] raw: this step's inverse-dynamics actions (state-only methods)
         self.targets = np.zeros_like(self.obs)  # [E, obs] raw: the dense level's target of the last decision
+        self.route_targets = np.zeros_like(self.obs)  # [E, obs] raw: the routing layer's target (Decision.target)
         self.planned = np.zeros(e, bool)  # the env's first decision is in first_plan
         self.decisions, self.coarse_decisions = 0, 0  # env decisions, and those that used the coarse plan
         self.restored = {}
@@ -176,6 +184,7 @@ def _decide(planner, batch, to_goal, key, mesh):
     batch.actions = np.zeros((len(batch.envs),) + d.dense.actions.shape[1:], np.float32)
     batch.actions[live] = np.asarray(batch.norm.denorm_act(np.asarray(d.dense.actions)))[: len(live)]
     batch.targets[live] = batch.norm.denorm_obs(np.asarray(d.subgoal))[: len(live)]
+    batch.route_targets[live] = batch.norm.denorm_obs(np.asarray(d.target))[: len(live)]
     if planner.model.inverse_net is not None:
         if batch.plan_states is None:
             batch.plan_states = np.zeros((len(batch.envs),) + d.dense.states.shape[1:], np.float32)
@@ -210,10 +219,12 @@ def _inverse_fn(net):
 
 def _inverse_step_actions(planner, batch, k, controller='model'):
     """[E, act] raw: f(s_t, the plan's keyframe planner.track_ahead steps on, its gap) for every env (finished
-    ones are not executed); with controller 'target', f(s_t, the dense level's target, track_ahead)."""
+    ones are not executed); with controller 'target', f(s_t, the dense level's target, track_ahead); 'router',
+    f(s_t, the routing layer's target, track_ahead)."""
     pm = planner.model
-    if controller == 'target':
-        target, gap = batch.norm.norm_obs(batch.targets), planner.config.track_ahead
+    if controller in INVERSE_CONTROLLERS:
+        raw = batch.targets if controller == 'target' else batch.route_targets
+        target, gap = batch.norm.norm_obs(raw), planner.config.track_ahead
     else:
         index, gap = step_targets(k, planner.config.dense_stride, pm.horizon, planner.config.track_ahead)
         target = batch.plan_states[:, index]
@@ -251,8 +262,8 @@ def run_episodes(
     {env index: record} of the episodes that ended at each step (records as _Batch.episode makes them)."""
     if controller not in CONTROLLERS:
         raise ValueError(f'controller must be one of {CONTROLLERS}, got {controller!r}')
-    if controller == 'target' and planner.model.inverse_net is None:
-        raise ValueError("controller 'target' drives the inverse model: plan with planner.execute 'inverse'")
+    if controller in INVERSE_CONTROLLERS and planner.model.inverse_net is None:
+        raise ValueError(f"controller {controller!r} drives the inverse model: plan with planner.execute 'inverse'")
     mesh = mesh or sharding.make_mesh(1)
     planner = sharding.replicate(planner, mesh)
     batch = _Batch(envs, reset_kwargs, normalizer)
