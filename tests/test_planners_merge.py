@@ -146,3 +146,6 @@ def test_every_planner_row_resolves_to_its_planning_on_the_ant():
     alone = configs.planning_of(run, PLANNERS['as_published_ahead24'][2], 'paper', dataset)
     assert (alone.planner.execute, alone.planner.track_ahead) == ('inverse', 24)
     assert alone.planner.endpoint == 'chain'  # Alg. 2's own scoring, not the `cpu` preset's jump
+    far = configs.planning_of(run, PLANNERS['model_out_reach124'][2], None, dataset)
+    assert (far.routing.reach, far.routing.line_of_sight, far.planner.execute) == (124, False, 'inverse')
+    assert PLANNERS['model_out_reach124'][1] == 'router' and far.routing.waypoints == 1024  # the run's routing

@@ -49,8 +49,8 @@ from mcplanner.planners import routing as routing_lib
 from mcplanner.planners.decision import decide
 
 FIRST_PLAN = ('dense', 'dense_actions', 'coarse', 'subgoal', 'stride', 'coarse_used')
-# the model's planned actions; a straight line toward the target (PointMaze); the inverse model toward the target
-# (the inverse model toward the router's target, Decision.target)
+# the model's planned actions; a straight line toward the dense level's target (PointMaze); the inverse model
+# toward it; the inverse model toward the routing layer's target (Decision.target)
 CONTROLLERS = ('model', 'line', 'target', 'router')
 INVERSE_CONTROLLERS = ('target', 'router')  # controllers that drive the run's inverse model
 
