@@ -115,7 +115,8 @@ def test_the_model_out_controllers_drive_the_inverse_model_toward_their_target(t
     obs = jnp.asarray(norm.norm_obs(np.zeros((3, 2), np.float32)))
     goal = jnp.asarray(norm.norm_obs(np.ones((3, 2), np.float32)))
     act = lambda aim: norm.denorm_act(np.asarray(inv.net.apply(inv.params, obs, aim, jnp.full(3, 4, jnp.int32))))  # noqa: E731
-    want, other = (act(goal), act(jnp.broadcast_to(route, (3, 2))))[:: 1 if controller == 'target' else -1]
+    aims = {'target': goal, 'router': jnp.broadcast_to(route, (3, 2))}
+    want, other = act(aims[controller]), act(aims['router' if controller == 'target' else 'target'])
     assert not np.allclose(np.clip(want, -1, 1), np.clip(other, -1, 1), atol=1e-3)  # the two aims are told apart
     np.testing.assert_allclose(np.stack(env.actions), np.clip(want, -1, 1), rtol=1e-5, atol=1e-5)
     with pytest.raises(ValueError, match="planner.execute 'inverse'"):
