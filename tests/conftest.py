@@ -9,10 +9,12 @@ import pytest
 
 # LLVM at -O0: the tests' programs compile ~2x faster and run on tiny shapes, where their speed does not matter
 os.environ.setdefault('XLA_FLAGS', '--xla_cpu_multi_thread_eigen=false --xla_backend_optimization_level=0')
-# One compilation cache for the session's tests and the processes they start: a program compiled by one test
-# (the tiny update, the planner) is loaded, not compiled again, by the next. Fresh per session, removed after.
-os.environ['MCPLANNER_COMPILE_CACHE'] = tempfile.mkdtemp(prefix='mcplanner-test-jax-cache-')
-atexit.register(shutil.rmtree, os.environ['MCPLANNER_COMPILE_CACHE'], ignore_errors=True)
+# One compilation cache for the session's tests, its pytest-xdist workers and the processes they start: a
+# program compiled by one test (the tiny update, the planner) is loaded, not compiled again, by the next. Fresh
+# per session; the process that made it (pytest itself, not a worker, which inherits it) removes it after.
+if not os.environ.get('PYTEST_XDIST_WORKER'):
+    os.environ['MCPLANNER_COMPILE_CACHE'] = tempfile.mkdtemp(prefix='mcplanner-test-jax-cache-')
+    atexit.register(shutil.rmtree, os.environ['MCPLANNER_COMPILE_CACHE'], ignore_errors=True)
 
 from mcplanner import compile_cache  # noqa: E402
 
