@@ -175,3 +175,19 @@ def test_killed_generation_leaves_no_loadable_file(tmp_path):
     assert not os.path.exists(train_path)
     with pytest.raises(Exception):  # noqa: B017  (ogbench would try to download: any failure is fine)
         ogbench.load_dataset(train_path)
+
+
+@pytest.mark.parametrize('umask, mode', [(0o022, 0o644), (0o027, 0o640)], ids=['umask-022', 'umask-027'])
+def test_atomic_writes_get_the_mode_a_plain_open_gives(tmp_path, umask, mode):
+    from mcplanner import storage
+
+    old = os.umask(umask)
+    try:
+        storage.write_json(tmp_path / 'a.json', {'x': 1})
+        with open(tmp_path / 'plain.json', 'w'):
+            pass
+    finally:
+        os.umask(old)
+    modes = [os.stat(tmp_path / name).st_mode & 0o777 for name in ('a.json', 'plain.json')]
+    assert modes == [mode, mode]
+    assert storage.read_json(tmp_path / 'a.json') == {'x': 1}

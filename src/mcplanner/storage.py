@@ -11,6 +11,12 @@ import numpy as np
 from mcplanner.errors import UserError
 
 
+def _umask():
+    mask = os.umask(0)  # reading the umask sets it, so set it straight back
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_path(path):
     """Yields a temporary path beside `path`; on success it is renamed onto `path`, on failure removed.
@@ -23,6 +29,8 @@ def atomic_path(path):
     os.close(fd)
     try:
         yield Path(tmp)
+        # mkstemp makes the file private (0600); the final file gets the mode open() would give it.
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
