@@ -12,7 +12,8 @@ from mcplanner.errors import UserError
 
 
 def _umask():
-    mask = os.umask(0)  # reading the umask sets it, so set it straight back
+    # Reading the umask sets it, so it is set straight back; meanwhile another thread's new file is private.
+    mask = os.umask(0o077)
     os.umask(mask)
     return mask
 
