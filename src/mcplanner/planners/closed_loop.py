@@ -100,6 +100,7 @@ class _Batch:
         self.plan_states = None  # [E, H, obs] normalized: the dense plans, for inverse-dynamics actions
         self.step_actions = None  # [E, act] raw: this step's inverse-dynamics actions (state-only methods)
         self.targets = np.zeros_like(self.obs)  # [E, obs] raw: the dense level's target of the last decision
+        self.targets_n = np.zeros_like(self.obs)  # [E, obs] normalized: the same, as the inverse model reads it
         self.route_targets_n = np.zeros_like(self.obs)  # [E, obs] normalized: Decision.target
         self.planned = np.zeros(e, bool)  # the env's first decision is in first_plan
         self.decisions, self.coarse_decisions = 0, 0  # env decisions, and those that used the coarse plan
@@ -183,7 +184,8 @@ def _decide(planner, batch, to_goal, key, mesh):
         batch.warm[1][live] = np.asarray(d.dense.eps)[: len(live)]
     batch.actions = np.zeros((len(batch.envs),) + d.dense.actions.shape[1:], np.float32)
     batch.actions[live] = np.asarray(batch.norm.denorm_act(np.asarray(d.dense.actions)))[: len(live)]
-    batch.targets[live] = batch.norm.denorm_obs(np.asarray(d.subgoal))[: len(live)]
+    batch.targets_n[live] = np.asarray(d.subgoal)[: len(live)]
+    batch.targets[live] = batch.norm.denorm_obs(batch.targets_n[live])
     batch.route_targets_n[live] = np.asarray(d.target)[: len(live)]  # read only normalized, by the inverse model
     if planner.model.inverse_net is not None:
         if batch.plan_states is None:
@@ -223,7 +225,7 @@ def _inverse_step_actions(planner, batch, k, controller='model'):
     f(s_t, the routing layer's target, track_ahead)."""
     pm = planner.model
     if controller in INVERSE_CONTROLLERS:
-        target = batch.norm.norm_obs(batch.targets) if controller == 'target' else batch.route_targets_n
+        target = batch.targets_n if controller == 'target' else batch.route_targets_n
         gap = planner.config.track_ahead
     else:
         index, gap = step_targets(k, planner.config.dense_stride, pm.horizon, planner.config.track_ahead)
