@@ -11,7 +11,9 @@ without line of sight through a support grid.
 
 Latency is shape-bound, so networks are freshly initialized (no checkpoint needed). For each network: one query
 and a batch of queries, for one planner call (one level) and for a full two-level decision (coarse + dense), and
-the 100-step Euler sampler drawing the same N candidates. All timed round-robin in one run.
+the 100-step Euler sampler drawing the same N candidates, every program taking the parameters as an argument.
+All timed round-robin in one run. The headline, `latency_ms_decision_single_query` and `speedup_vs_sampler`, is
+the decision as evaluation makes it: routed, with line of sight (`speedup_call_vs_sampler`: one planner call).
 """
 
 import argparse
@@ -91,8 +93,10 @@ def bench(name, batch, sampler_steps, agent='point'):
         latent = sigma * jax.random.normal(key, (b * n, h, obs_dim + act_dim))
         x1 = jnp.repeat(linear_prior(s, g, h, act_dim), n, axis=0) + latent
         cond = jnp.repeat(condition(s, g, stride), n, axis=0)
-        sampler = jax.jit(lambda x, c: euler_sample(gctm.denoiser(base.params, c), x, sampler_steps))
-        fns[f'sampler{sampler_steps}_b{b}'] = lambda x1=x1, cond=cond, f=sampler: f(x1, cond)
+        # The parameters are an argument, as they are to the planner: closed over, XLA compiles them in as
+        # constants, which made the sampler 15-20% faster here and the comparison unequal.
+        sampler = jax.jit(lambda params, x, c: euler_sample(gctm.denoiser(params, c), x, sampler_steps))
+        fns[f'sampler{sampler_steps}_b{b}'] = lambda x1=x1, cond=cond, f=sampler: f(base.params, x1, cond)
     seconds = time_calls(fns, repeats=5, rounds=5)
     ms = {k: 1000 * v for k, v in seconds.items()}
     return {
@@ -105,7 +109,9 @@ def bench(name, batch, sampler_steps, agent='point'):
         'top_m': pc.top_m,
         'latency_ms': ms,
         'latency_ms_single_query': ms['mcplanner_b1'],
-        'latency_ms_decision_single_query': ms['decision_b1'],
+        # The decision as evaluation makes it: routing through the waypoint graph with line of sight included.
+        'latency_ms_decision_single_query': ms['decision_sight_b1'],
+        'latency_ms_decision_unrouted_single_query': ms['decision_b1'],
         'latency_ms_decision_graph_single_query': ms['decision_graph_b1'],
         'latency_ms_decision_sight_single_query': ms['decision_sight_b1'],
         'latency_ms_plan_only_single_query': ms['plan_only_b1'],
@@ -113,7 +119,8 @@ def bench(name, batch, sampler_steps, agent='point'):
         'latency_ms_jump_single_query': ms['jump_b1'],
         'endpoint': pc.endpoint,
         f'latency_ms_{sampler_steps}_step_sampler': ms[f'sampler{sampler_steps}_b1'],
-        'speedup_vs_sampler': ms[f'sampler{sampler_steps}_b1'] / ms['mcplanner_b1'],
+        'speedup_vs_sampler': ms[f'sampler{sampler_steps}_b1'] / ms['decision_sight_b1'],
+        'speedup_call_vs_sampler': ms[f'sampler{sampler_steps}_b1'] / ms['mcplanner_b1'],
         'speedup_chain_vs_sampler': ms[f'sampler{sampler_steps}_b1'] / ms['chain_b1'],
         'batch': batch,
         'per_query_ms_batched': ms[f'mcplanner_b{batch}'] / batch,
@@ -141,10 +148,11 @@ def main():
             f'{r["per_query_ms_batched"]:6.2f} ms/query batched x{r["batch"]}; without subgoal decoding '
             f'{r["latency_ms_plan_only_single_query"]:7.2f} ms; scored on the chain / jump '
             f'{r["latency_ms_chain_single_query"]:7.2f} / {r["latency_ms_jump_single_query"]:7.2f} ms; two-level '
-            f'decision {r["latency_ms_decision_single_query"]:7.2f} ms (with the waypoint graph '
+            f'decision {r["latency_ms_decision_unrouted_single_query"]:7.2f} ms (with the waypoint graph '
             f'{r["latency_ms_decision_graph_single_query"]:7.2f} ms, and with line of sight '
-            f'{r["latency_ms_decision_sight_single_query"]:7.2f} ms); {args.sampler_steps}-step sampler '
-            f'{r[f"latency_ms_{args.sampler_steps}_step_sampler"]:8.2f} ms -> {r["speedup_vs_sampler"]:.1f}x'
+            f'{r["latency_ms_decision_single_query"]:7.2f} ms); {args.sampler_steps}-step sampler '
+            f'{r[f"latency_ms_{args.sampler_steps}_step_sampler"]:8.2f} ms -> {r["speedup_vs_sampler"]:.1f}x '
+            f'the routed decision, {r["speedup_call_vs_sampler"]:.1f}x one call'
         )
     main_row = rows.get('cpu', next(iter(rows.values())))
     out = {
