@@ -73,6 +73,9 @@ def bench(name, batch, sampler_steps, agent='point'):
         'sight': base.replace(routing=Routing(waypoints=pts, graph=graph, sight=sight), routing_config=rc),
     }
 
+    # The parameters are an argument, as they are to the planner: closed over, XLA compiles them in as constants,
+    # which made the sampler 15-20% faster here and the comparison unequal.
+    sampler = jax.jit(lambda params, x, c: euler_sample(gctm.denoiser(params, c), x, sampler_steps))
     fns = {}
     for b in (1, batch):
         s, g = queries(b)
@@ -93,10 +96,7 @@ def bench(name, batch, sampler_steps, agent='point'):
         latent = sigma * jax.random.normal(key, (b * n, h, obs_dim + act_dim))
         x1 = jnp.repeat(linear_prior(s, g, h, act_dim), n, axis=0) + latent
         cond = jnp.repeat(condition(s, g, stride), n, axis=0)
-        # The parameters are an argument, as they are to the planner: closed over, XLA compiles them in as
-        # constants, which made the sampler 15-20% faster here and the comparison unequal.
-        sampler = jax.jit(lambda params, x, c: euler_sample(gctm.denoiser(params, c), x, sampler_steps))
-        fns[f'sampler{sampler_steps}_b{b}'] = lambda x1=x1, cond=cond, f=sampler: f(base.params, x1, cond)
+        fns[f'sampler{sampler_steps}_b{b}'] = lambda x1=x1, cond=cond: sampler(base.params, x1, cond)
     seconds = time_calls(fns, repeats=5, rounds=5)
     ms = {k: 1000 * v for k, v in seconds.items()}
     return {
