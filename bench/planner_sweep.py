@@ -64,10 +64,16 @@ def plot(path, rows, axes_run):
         x = [r['value'] for r in pts]
         m = [r['overall_success_mean'] for r in pts]
         s = [r['overall_success_std'] for r in pts]
-        ax.errorbar(x, m, yerr=s, marker='o', capsize=3)
+        ax.errorbar(x, m, yerr=s, marker='o', capsize=3, label='success')
         ax.set_xlabel(LABELS[axis])
         ax.set_xticks(x)
+        ax.set_ylim(-3, 103)
         ax.grid(alpha=0.3)
+        # the episode length on its own axis: a setting can keep success and still slow the agent down
+        steps = ax.twinx()
+        steps.plot(x, [r['mean_length'] for r in pts], marker='s', ls='--', color='0.5', label='mean episode')
+        steps.set_ylim(0, None)
+        steps.set_ylabel('mean episode (steps)', color='0.4')
     axes[0].set_ylabel('success (%)')
     save_png(fig, path)
 

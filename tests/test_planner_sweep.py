@@ -29,8 +29,8 @@ def test_each_axis_moves_its_own_setting():
 
 def test_plot_has_a_panel_per_axis(tmp_path):
     rows = [
-        {'axis': 'replan_every', 'value': v, 'overall_success_mean': m, 'overall_success_std': 1.0}
-        for v, m in [(1, 40.0), (8, 60.0), (16, 50.0)]
+        {'axis': 'replan_every', 'value': v, 'overall_success_mean': m, 'overall_success_std': 1.0, 'mean_length': n}
+        for v, m, n in [(1, 40.0, 900.0), (8, 60.0, 700.0), (16, 50.0, 800.0)]
     ]
     path = str(tmp_path / 'sweep.png')
     plot(path, rows, ['replan_every'])
