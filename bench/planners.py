@@ -15,6 +15,10 @@ the routed planner's success on a maze (PointMaze: as_published, routed, model_o
     as_published_ahead24
                   as_published_inverse aiming at the plan's state 24 steps ahead, as AntMaze's `cpu` preset
                   tracks: Alg. 2 alone, its states followed by the ant's tracker
+    routed_smoothed16
+                  routed, executing at each step the mean of the plan's own next 16 actions times 3, clipped to the
+                  action box (planner.action_window 16, planner.action_gain 3; chosen on medium-stitch's evaluation
+                  seed 0 among windows 4-24 and gains 1-4): the model's actions without their zig-zag
     routed_actions
                   the routed decisions executing the plan's own actions (planner.execute 'actions'): the
                   direct-action row beside a planning that executes through the inverse model (AntMaze's)
@@ -60,6 +64,7 @@ from common import run_parser, seed_summary  # noqa: E402
 
 TASKS = (1, 2, 3, 4, 5)
 INVERSE = {'planner.execute': 'inverse'}
+SMOOTHED = {'planner.execute': 'actions', 'planner.action_window': 16, 'planner.action_gain': 3.0}
 FAR = {'routing.reach': 124, 'routing.line_of_sight': False}  # waypoints beyond one dense window, round corners
 PLANNERS = {  # name -> (named config whose planning it uses, or None for the run's own; controller; overrides)
     'as_published': ('paper', 'model', None),
@@ -68,6 +73,7 @@ PLANNERS = {  # name -> (named config whose planning it uses, or None for the ru
     'as_published_inverse': ('paper', 'model', INVERSE),
     'routed_inverse': (None, 'model', INVERSE),
     'routed_inverse_ahead8': (None, 'model', INVERSE | {'planner.track_ahead': 8}),
+    'routed_smoothed16': (None, 'model', SMOOTHED),
     'as_published_ahead24': ('paper', 'model', INVERSE | {'planner.track_ahead': 24}),
     'routed_actions': (None, 'model', {'planner.execute': 'actions'}),
     'model_out_inverse': (None, 'target', INVERSE),

@@ -9,6 +9,8 @@ import jax
 import numpy as np
 import pytest
 
+from mcplanner import configs
+from mcplanner.errors import UserError
 from mcplanner.evaluation import progress
 from mcplanner.evaluation.report import evaluate_runs
 from mcplanner.planners import closed_loop
@@ -138,6 +140,23 @@ def test_action_gain_scales_then_clips_the_planned_actions(tiny_run, monkeypatch
     np.testing.assert_allclose(np.stack(env.actions), expected, rtol=1e-6)
     assert np.abs(expected[1]).max() == 1.0  # the clip is exercised
     assert not np.allclose(expected[0], np.asarray(trained.normalizer.denorm_act(planned[:1]))[0])  # so is the gain
+
+
+def test_action_window_executes_the_mean_of_the_plan_s_next_actions(tiny_run, monkeypatch):
+    trained = load_trained(tiny_run)
+    h = trained.config.model.horizon
+    planned = np.stack([np.linspace(-1.0, 1.0, h), np.linspace(0.5, -0.5, h) ** 2], axis=1).astype(np.float32)
+    monkeypatch.setattr(closed_loop, 'decide', _fake_decide(h, planned))
+    planner = make_planner(trained)
+    config = dataclasses.replace(planner.config, action_window=4, replan_every=h, action_gain=1.0)
+    env = ScriptedEnv(None, h)
+    _run(planner.replace(config=config), trained, [env], h)
+    raw = np.asarray(trained.normalizer.denorm_act(planned))
+    expected = np.clip([raw[k : k + 4].mean(0) for k in range(h)], -1.0, 1.0)  # the last 3: as far as the plan goes
+    np.testing.assert_allclose(np.stack(env.actions), expected, rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(env.actions[-1], np.clip(raw[-1], -1.0, 1.0), rtol=1e-6)
+    with pytest.raises(UserError, match='planner.action_window must be at least 1'):
+        configs.apply_overrides(trained.config, {'planner.action_window': 0})
 
 
 @pytest.mark.slow

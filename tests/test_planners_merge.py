@@ -149,3 +149,5 @@ def test_every_planner_row_resolves_to_its_planning_on_the_ant():
     far = configs.planning_of(run, PLANNERS['model_out_reach124'][2], None, dataset)
     assert (far.routing.reach, far.routing.line_of_sight, far.planner.execute) == (124, False, 'inverse')
     assert PLANNERS['model_out_reach124'][1] == 'router' and far.routing.waypoints == 1024  # the run's routing
+    smoothed = configs.planning_of(run, PLANNERS['routed_smoothed16'][2], None, dataset).planner
+    assert (smoothed.execute, smoothed.action_window, smoothed.action_gain) == ('actions', 16, 3.0)  # the model's own

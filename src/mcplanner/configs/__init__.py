@@ -144,6 +144,7 @@ class PlannerConfig:
     warm_start: bool = True  # candidate 0 of each level reuses the previous decision's latent (not in the paper)
     replan_every: int = 8  # environment steps between decisions (a dense plan spans H - 1 = 31)
     action_gain: float = 1.0  # executed action = clip(gain * planned action) (planners/closed_loop.py says why)
+    action_window: int = 1  # executed action k = the mean of the plan's actions k .. k + window - 1 (1: action k)
     sample_steps: int = 256  # denoising steps of an iterative baseline's sampler (Diffuser's maze setting)
     guidance: float = 1.0  # with model.goal_input: classifier-free guidance weight w (1: the conditional model alone)
     dense_stride: int = 1  # stride of the executed level (> 1: jumpy plans, executed through inverse dynamics)
@@ -287,7 +288,7 @@ def apply_overrides(config, overrides):
     return dataclasses.replace(config, **sections)
 
 
-POSITIVE = ('planner.replan_every', 'planner.track_ahead')  # steps: 0 or less has no meaning
+POSITIVE = ('planner.replan_every', 'planner.track_ahead', 'planner.action_window')  # steps: 0 or less has no meaning
 
 # The settings that read a state's first two dimensions as the agent's position in a maze (the locomaze families),
 # with the value that turns each off. On a dataset without a maze (manipulation) they are off: `load` sets these

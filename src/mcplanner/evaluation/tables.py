@@ -68,6 +68,7 @@ PLANNER_COLUMNS = {
     'routed': 'MCPlanner + routing',
     'routed_inverse': 'routed, states tracked (inverse model)',
     'routed_inverse_ahead8': 'routed, states tracked 8 steps ahead',
+    'routed_smoothed16': "routed, the model's actions averaged over 16 steps x 3",
     'as_published_inverse': 'Alg. 2, states tracked (inverse model)',
     'model_out': 'routing, model out (line)',
 }

@@ -12,6 +12,12 @@ agent moves slower than the expert it learned from. A gain > 1 restores the data
 long routes (teleport, giant) and leaves large-navigate level (docs/RESULTS.md); the default stays 1 until every
 maze is measured with it.
 
+planner.action_window w > 1 executes, at step k after a decision, the mean of the plan's actions k .. k + w - 1
+instead of action k alone: a moving average along the plan, which keeps the direction the plan's actions
+travel on average and cancels the zig-zag that the model copies from the data's noisy expert, so that a gain
+then speeds the agent along the route instead of into the clip. The actions are still the model's; the row that
+executes them unfiltered is reported beside it (docs/RESULTS.md).
+
 A state-only baseline (DD, DiffuserLite, DV) executes, at every step, its inverse-dynamics model's action from the
 observed state toward the dense plan's next keyframe (step_targets): a_t = f(s_t, s_plan, gap), as those methods
 do, with the plan itself made every `replan_every` steps like every method's. Any other run does the same with
@@ -145,18 +151,19 @@ class _Batch:
             self.first_plan[k][live[new]] = v[new]
         self.planned[live] = True
 
-    def action(self, i, k, gain, controller):
+    def action(self, i, k, gain, window, controller):
         if controller == 'line':
             direction = self.targets[i, :2] - self.obs[i, :2]
             return (direction / max(float(np.linalg.norm(direction)), 1e-6)).astype(np.float32)
-        planned = self.actions[i, k] if self.step_actions is None else self.step_actions[i]
+        planned = self.actions[i, k : k + window].mean(0) if self.step_actions is None else self.step_actions[i]
         return np.clip(gain * planned, -1.0, 1.0)
 
-    def step(self, k, gain, controller='model'):
-        """Every running env executes action k of its plan (times `gain`, clipped to the action box), or with
-        controller 'line' the unit vector toward its target."""
+    def step(self, k, gain, window=1, controller='model'):
+        """Every running env executes action k of its plan (with `window` > 1 the mean of its actions k .. k +
+        window - 1, as far as the plan goes; times `gain`, clipped to the action box), or with controller 'line'
+        the unit vector toward its target."""
         for i in np.flatnonzero(self.active):
-            action = self.action(i, k, gain, controller)
+            action = self.action(i, k, gain, window, controller)
             ob, _, terminated, truncated, info = self.envs[i].step(action)
             self.executed[i].append(action)
             self.obs[i] = ob
@@ -291,7 +298,7 @@ def run_episodes(
             batch.step_actions = _inverse_step_actions(planner, batch, k, controller)
             plan_seconds += time.perf_counter() - t0
         running = batch.active.copy()
-        batch.step(k, gain, controller)
+        batch.step(k, gain, planner.config.action_window, controller)
         ended = np.flatnonzero(running & ~batch.active)
         if on_finish is not None and len(ended):
             on_finish({int(i): batch.episode(i) for i in ended})
