@@ -158,7 +158,7 @@ class _Batch:
         planned = self.actions[i, k : k + window].mean(0) if self.step_actions is None else self.step_actions[i]
         return np.clip(gain * planned, -1.0, 1.0)
 
-    def step(self, k, gain, window=1, controller='model'):
+    def step(self, k, gain, window, controller):
         """Every running env executes action k of its plan (with `window` > 1 the mean of its actions k .. k +
         window - 1, as far as the plan goes; times `gain`, clipped to the action box), or with controller 'line'
         the unit vector toward its target."""
