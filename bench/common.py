@@ -177,7 +177,7 @@ def fresh_planner(name, method='mcplanner', obs_dim=2, act_dim=2):
     """A Planner of freshly initialized networks for `method` under the named config, with that method's planner
     choices and no routing: latency is shape-bound, so no checkpoint is needed."""
     from mcplanner import configs
-    from mcplanner.gctm.model import for_planning, make_gctm, uniform_stats
+    from mcplanner.gctm.model import make_gctm, uniform_stats
     from mcplanner.methods import inverse_dynamics
     from mcplanner.planners.planner import Planner, PlannerModel
     from mcplanner.planners.routing import Routing
@@ -193,7 +193,7 @@ def fresh_planner(name, method='mcplanner', obs_dim=2, act_dim=2):
     if configs.executes_inverse(config):
         inverse = inverse_dynamics.create(jax.random.PRNGKey(2), obs_dim, act_dim, config.inverse)
     pm = PlannerModel(
-        for_planning(gctm),
+        gctm,
         critic.net,
         obs_dim,
         act_dim,

@@ -105,12 +105,6 @@ def _table(stats, key, n_strides, dim):
     return tuple(tuple(float(v) for v in row) for row in table)
 
 
-def for_planning(gctm):
-    """The same GCTM (same parameters, same outputs) with its network's convolutions computed as matmuls, the
-    faster form for the planner's small batches (networks/unet.py)."""
-    return dataclasses.replace(gctm, net=gctm.net.clone(conv_as_matmul=True))
-
-
 def make_gctm(model_config, obs_dim, out_dim, stats):
     if 'strides' not in stats:
         from mcplanner.errors import UserError

@@ -11,7 +11,6 @@ import flax
 
 from mcplanner import configs
 from mcplanner.errors import UserError
-from mcplanner.gctm.model import for_planning
 from mcplanner.planners import routing as routing_lib
 
 
@@ -53,7 +52,7 @@ def planner_model(trained, config=None):
             f'one with `mcplanner train {trained.dataset} --workdir {trained.workdir} --inverse-only`'
         )
     return PlannerModel(
-        gctm=for_planning(trained.gctm),
+        gctm=trained.gctm,
         critic_net=trained.critic_net,
         obs_dim=trained.obs_dim,
         act_dim=trained.act_dim,
