@@ -3,7 +3,7 @@ datasets' action noise (0.5: how the data moves) and without it (the rule alone)
 bench/planners.py on the same evaluation seed.
 
     python bench/oracle_rows.py [--datasets NAME ...] --eval-seed 1 [--episodes 50]
-        [--planners-dir docs/results] --out docs/results/oracle_rows.json
+        [--planners-dir docs/results] --out docs/results/oracle_rows.json [--plot docs/img/oracle_rows.png]
 
 No run is needed: the oracle reads the env's own goal. Per dataset and oracle: per-task success, overall success,
 mean episode (steps; a failed episode counts the time limit); and, where docs/results/planners_<dataset>.json
@@ -62,6 +62,33 @@ def markdown(out):
     return '\n'.join(lines)
 
 
+def plot(path, out):
+    """Mean episode per maze: the oracle, the data (oracle + noise) and the planners, grouped bars."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from mcplanner.evaluation.plots import save_png
+
+    names = list(out['datasets'])
+    series = {'oracle': [], 'oracle + data noise': [], **{c: [] for c in COLUMNS}}
+    for name in names:
+        d = out['datasets'][name]
+        series['oracle'].append(d['oracles']['oracle']['mean_length'])
+        series['oracle + data noise'].append(d['oracles']['oracle_data_noise']['mean_length'])
+        for col in COLUMNS:
+            series[col].append(d['planners'][col]['mean_length'] if col in d['planners'] else np.nan)
+    fig, ax = plt.subplots(figsize=(11, 3.8))
+    width = 0.8 / len(series)
+    for k, (label, values) in enumerate(series.items()):
+        ax.bar(np.arange(len(names)) + (k - len(series) / 2 + 0.5) * width, values, width, label=label)
+    ax.set_xticks(np.arange(len(names)), [n.removeprefix('pointmaze-').removesuffix('-v0') for n in names])
+    ax.set_ylabel('mean episode (steps; failures count 1,000)')
+    ax.set_title(f"PointMaze, evaluation seed {out['eval_seed']}: the data's motion beside the planners'")
+    ax.set_ylim(0, 1.2 * np.nanmax([v for values in series.values() for v in values]))  # room for the legend
+    ax.legend(fontsize=7, ncol=len(series), loc='upper center')
+    save_png(fig, path)
+
+
 def oracle_rows(dataset, args):
     noise = get_spec(dataset).noise
     show = not args.no_progress
@@ -85,6 +112,7 @@ def main(argv=None):
     p.add_argument('--episodes', type=int, default=50, help='episodes per task')
     p.add_argument('--planners-dir', default='docs/results', help='where planners_<dataset>.json are read')
     p.add_argument('--out', required=True)
+    p.add_argument('--plot', default=None, help='PNG of the mean episodes (grouped bars per maze)')
     p.add_argument('--no-progress', action='store_true')
     args = p.parse_args(argv)
     for name in args.datasets:
@@ -112,6 +140,8 @@ def main(argv=None):
             flush=True,
         )
     print(markdown(out))
+    if args.plot:
+        plot(args.plot, out)
 
 
 if __name__ == '__main__':
