@@ -10,7 +10,7 @@ mean episode (steps; a failed episode counts the time limit); and, where docs/re
 exists (same evaluation seed and episodes), each of its planners' mean episode over the noisy oracle's; at the end,
 the table of docs/RESULTS.md. Each dataset is written once finished; a rerun keeps the datasets already in --out
 (same seed and episodes) and reads the planner files again. The oracle's episodes depend on the maze alone, so a
-maze's navigate and stitch rows are the same episodes.
+maze's navigate and stitch datasets share one run of them.
 """
 
 import argparse
@@ -56,8 +56,10 @@ def markdown(out):
         cells = [f'{r["overall_success"]:.1f} ({r["mean_length"]:.0f})' for r in d['oracles'].values()]
         for col in COLUMNS:
             r = d['planners'].get(col)
-            share = f'{r["overall_success_mean"]:.1f} ({r["mean_length"]:.0f})' if r else ''
-            cells.append(f'{share} {r["length_over_data"]:.2f}x' if r else '-')
+            if r is None:
+                cells.append('-')
+                continue
+            cells.append(f'{r["overall_success_mean"]:.1f} ({r["mean_length"]:.0f}) {r["length_over_data"]:.2f}x')
         lines.append(f'| {name.removesuffix("-v0")} | ' + ' | '.join(cells) + ' |')
     return '\n'.join(lines)
 
@@ -130,7 +132,10 @@ def main(argv=None):
     out.setdefault('datasets', {})
     for name in args.datasets:
         if name not in out['datasets']:
-            out['datasets'][name] = {'oracles': oracle_rows(name, args)}
+            # The oracle's episodes are the maze's: a navigate and a stitch dataset of one maze share them.
+            twin = next((k for k in out['datasets'] if get_spec(k).env_name == get_spec(name).env_name), None)
+            oracles = out['datasets'][twin]['oracles'] if twin else oracle_rows(name, args)
+            out['datasets'][name] = {'oracles': oracles}
         out['datasets'][name] = with_planners(out['datasets'][name], name, args)
         write_json(args.out, out)
         clean, noisy = out['datasets'][name]['oracles'].values()

@@ -64,9 +64,7 @@ def _maze_episodes(spec, env, geometry, rng, total_episodes, expert_action):
         rows = []
         done = False
         while not done:
-            xy = u.get_xy()
-            direction = geometry.oracle_subgoal(xy, u.cur_goal_xy) - xy
-            direction = direction / (np.linalg.norm(direction) + 1e-6)
+            direction = geometry.oracle_direction(u.get_xy(), u.cur_goal_xy)
             clean = np.asarray(expert_action(ob, direction), np.float64)
             action = np.clip(clean + rng.normal(0.0, spec.noise, clean.shape), -1.0, 1.0)
             next_ob, _, terminated, truncated, info = env.step(action)

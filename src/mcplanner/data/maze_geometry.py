@@ -91,6 +91,11 @@ class MazeGeometry:
         g = self._index[tuple(int(v) for v in self.xy_to_ij(goal_xy))]
         return self.ij_to_xy(self.free_cells[self.next_cell[s, g]])
 
+    def oracle_direction(self, xy, goal_xy):
+        """The unit vector from xy toward its oracle subgoal: OGBench's PointMaze collection rule before noise."""
+        direction = self.oracle_subgoal(xy, goal_xy) - xy
+        return direction / (np.linalg.norm(direction) + 1e-6)
+
     def cells_at_distance(self, ij, steps):
         src = self.cell_index(ij)
         return [self.free_cells[k] for k in np.flatnonzero(self.dist[src] == steps)]

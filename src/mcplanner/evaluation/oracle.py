@@ -13,13 +13,12 @@ from tqdm import tqdm
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.data.registry import get_spec
 from mcplanner.errors import UserError
-from mcplanner.evaluation.protocol import make_eval_env, percent, protocol_order
+from mcplanner.evaluation.protocol import percent, protocol_episodes
 
 
 def oracle_action(geometry, xy, goal_xy, noise, rng):
     """The collection rule: unit vector toward the oracle subgoal, + N(0, noise^2) per dim, clipped to [-1, 1]."""
-    direction = geometry.oracle_subgoal(xy, goal_xy) - xy
-    direction = direction / (np.linalg.norm(direction) + 1e-6)
+    direction = geometry.oracle_direction(xy, goal_xy)
     return np.clip(direction + rng.normal(0.0, noise, direction.shape), -1.0, 1.0).astype(np.float32)
 
 
@@ -29,8 +28,7 @@ def evaluate_oracle(dataset, tasks, episodes_per_task, seed, noise, show_progres
     if get_spec(dataset).family != 'pointmaze':
         raise UserError(f'the oracle rows steer a point by its xy velocity; {dataset} is no PointMaze dataset')
     t0 = time.time()
-    resets, task_of = protocol_order(tasks, episodes_per_task, seed)
-    envs = [make_eval_env(dataset) for _ in resets]
+    envs, resets, task_of = protocol_episodes(dataset, tasks, episodes_per_task, seed)
     np.random.seed(seed)  # the maze env draws its start/goal noise from numpy's RNG, as in the protocol
     for env, kw in zip(envs, resets, strict=True):
         env.reset(**kw)
