@@ -93,9 +93,11 @@ def planned_episodes(trained, overrides, envs, resets, seed, max_steps):
     from mcplanner import configs
     from mcplanner.evaluation.protocol import run_planned_episodes
     from mcplanner.planners.planner import make_planner
+    from mcplanner.training.components import load_coarse_run
 
     config = configs.planning_of(trained.config, configs.parse_overrides(overrides))
-    return run_planned_episodes(make_planner(trained, config), trained, envs, resets, seed, max_steps, False)
+    planner = make_planner(trained, config, load_coarse_run(config))
+    return run_planned_episodes(planner, trained, envs, resets, seed, max_steps, False)
 
 
 def validation_windows(trained, dataset_dir=None):

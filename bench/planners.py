@@ -25,6 +25,10 @@ the routed planner's success on a maze (PointMaze: as_published, routed, model_o
     model_out_inverse
                   the routed decisions, each step executing the inverse model toward the dense level's target
                   instead of the plan's state (controller 'target'): the model-out row where actions are torques
+    mcplanner2    MCPlanner-2, the paper's two-model ablation (Sec. 5.3): as_published, its coarse level planned by a
+                  second run's GCTM (--coarse-checkpoint, one per --checkpoint: trained on the coarse strides only,
+                  `--set model.strides=[2,4,8,16]`) and its dense level by the --checkpoint run's (trained on
+                  stride 1 only, `--set model.strides=[1]`), where MCPlanner's one model plans both levels
     routed_reach124, model_out_reach124
                   routed and a model-out row with the router's reach at 124 steps (four dense windows: the coarse
                   level plans the way to the waypoint) and without line of sight (the waypoint may lie round a
@@ -39,6 +43,7 @@ finished episodes (kept in OUT.progress/).
     python bench/planners.py --checkpoint RUN [RUN ...] --eval-seed 1 [--episodes 50]
         --out docs/results/planners_pointmaze-medium-navigate-v0.json
     python bench/planners.py --merge A.json B.json --out F.json   (files of other training seeds, same episodes)
+    python bench/planners.py --checkpoint LOW [LOW ...] --coarse-checkpoint HIGH [HIGH ...] --planners mcplanner2
         [--eval-out docs/results/eval_antmaze-medium-navigate-v0.json]
 
 Writes per planner: per-task success (also per seed), overall mean +- std over the runs (training seeds), mean
@@ -79,16 +84,19 @@ PLANNERS = {  # name -> (named config whose planning it uses, or None for the ru
     'model_out_inverse': (None, 'target', INVERSE),
     'routed_reach124': (None, 'model', FAR),
     'model_out_reach124': (None, 'router', INVERSE | FAR),
+    'mcplanner2': ('paper', 'model', None),  # + planner.coarse_run: each run's --coarse-checkpoint
 }
+TWO_MODELS = ('mcplanner2',)
 DEFAULT_PLANNERS = ('as_published', 'routed', 'model_out')
 
 
-def one_planner(runs, named, controller, overrides, episodes, seed, progress_dir=None):
+def one_planner(runs, named, controller, overrides, episodes, seed, progress_dir=None, coarse_runs=None):
     """One planner's row over the runs; each run's finished episodes are kept in `progress_dir` (when given)
-    until the row is returned."""
+    until the row is returned. `coarse_runs`: per run, the folder whose GCTM plans its coarse level."""
     per_run, progress_files = [], []
-    for trained in runs:
-        config = configs.planning_of(trained.config, overrides, named, trained.dataset)
+    for i, trained in enumerate(runs):
+        own = {} if coarse_runs is None else {'planner.coarse_run': coarse_runs[i]}
+        config = configs.planning_of(trained.config, {**(overrides or {}), **own}, named, trained.dataset)
         result, _, _ = evaluate(trained, TASKS, episodes, seed, config, False, controller, progress_dir=progress_dir)
         progress_files.append(result.pop('progress_file', None))
         per_run.append(result)
@@ -100,6 +108,7 @@ def one_planner(runs, named, controller, overrides, episodes, seed, progress_dir
         'named_config': named,
         'controller': controller,
         'overrides': overrides or {},
+        **({} if coarse_runs is None else {'coarse_runs': list(coarse_runs)}),
     }, [f for f in progress_files if f]
 
 
@@ -145,6 +154,8 @@ def _merged_planner(parts):
         'mean_length': weighted([p['mean_length'] for p in rows]),
         'eval_minutes': [m for p in rows for m in p['eval_minutes']],
     }
+    if all('coarse_runs' in p for p in rows):  # mcplanner2: each seed's high-level run
+        out['coarse_runs'] = [c for p in rows for c in p['coarse_runs']]
     if all('coarse_used_fraction' in p for p in rows):  # files written before the key existed lack it
         out['coarse_used_fraction'] = weighted([p['coarse_used_fraction'] for p in rows])
     return out
@@ -215,6 +226,13 @@ def main():
     p.add_argument(
         '--merge', nargs='+', default=None, metavar='JSON', help='join files of other seeds or planners into --out'
     )
+    p.add_argument(
+        '--coarse-checkpoint',
+        nargs='+',
+        default=None,
+        metavar='RUN',
+        help='mcplanner2: the high-level run of each --checkpoint (same order)',
+    )
     p.add_argument('--eval-out', default=None, help="also write --eval-row in `mcplanner eval`'s results schema here")
     p.add_argument('--eval-row', default='routed', choices=list(PLANNERS), help='the planner --eval-out writes')
     args = p.parse_args()
@@ -230,6 +248,10 @@ def main():
         raise SystemExit('--checkpoint RUN [RUN ...] is required (or --merge A.json B.json --out F.json)')
     if args.eval_out and not args.out:
         raise SystemExit('--eval-out writes a row of the --out file: pass --out F.json too')
+    two = [n for n in args.planners if n in TWO_MODELS]
+    coarse = args.coarse_checkpoint
+    if two and (coarse is None or len(coarse) != len(args.checkpoint)):
+        raise SystemExit(f'--planners {" ".join(two)} needs --coarse-checkpoint with one run per --checkpoint')
     t0 = time.time()
     runs = [load_trained(d) for d in args.checkpoint]
     header = {
@@ -249,7 +271,14 @@ def main():
         print(name, flush=True)
         named, controller, overrides = PLANNERS[name]
         row, finished = one_planner(
-            runs, named or args.planning, controller, overrides, args.episodes, args.eval_seed, progress_dir
+            runs,
+            named or args.planning,
+            controller,
+            overrides,
+            args.episodes,
+            args.eval_seed,
+            progress_dir,
+            coarse if name in TWO_MODELS else None,
         )
         rows[name] = row
         print(f'{name}: {row["overall_success_mean"]:.1f} +- {row["overall_success_std"]:.1f}%', flush=True)

@@ -70,7 +70,7 @@ def test_a_killed_planners_run_keeps_the_finished_planners_and_runs_the_rest(tmp
     monkeypatch.setattr(planners, 'load_trained', lambda d: run)
     calls = []
 
-    def fake_planner(runs, named, controller, overrides, episodes, seed, progress_dir):
+    def fake_planner(runs, named, controller, overrides, episodes, seed, progress_dir, coarse_runs=None):
         calls.append((named, controller, progress_dir))
         finished = tmp_path / f'episodes_{len(calls)}.npz'
         finished.write_bytes(b'')
@@ -132,6 +132,42 @@ def test_eval_out_without_out_is_refused_before_any_run_is_loaded(monkeypatch):
     monkeypatch.setattr(sys, 'argv', ['planners.py', '--checkpoint', 'RUN', '--eval-out', 'eval.json'])
     with pytest.raises(SystemExit, match='pass --out F.json too'):
         planners.main()
+
+
+def test_mcplanner2_pairs_each_run_with_its_coarse_run_and_is_refused_without(monkeypatch, tmp_path):
+    import types
+
+    import planners
+
+    monkeypatch.setattr(planners, 'load_trained', lambda d: pytest.fail('a run was loaded'))
+    argv = ['planners.py', '--checkpoint', 'LOW0', 'LOW1', '--planners', 'mcplanner2']
+    for extra in ([], ['--coarse-checkpoint', 'HIGH0']):
+        monkeypatch.setattr(sys, 'argv', [*argv, *extra])
+        with pytest.raises(SystemExit, match='needs --coarse-checkpoint with one run per --checkpoint'):
+            planners.main()
+    runs = {
+        d: types.SimpleNamespace(dataset='pointmaze-medium-navigate-v0', step=10, config=None) for d in ('LOW0', 'LOW1')
+    }
+    for i, r in enumerate(runs.values()):
+        r.config = types.SimpleNamespace(train=types.SimpleNamespace(seed=i))
+    monkeypatch.setattr(planners, 'load_trained', runs.__getitem__)
+    seen = []
+
+    def fake_planner(runs, named, controller, overrides, episodes, seed, progress_dir, coarse_runs=None):
+        seen.append((named, coarse_runs))
+        return planner_row(0.0, {'task1': 0.0}, 1.0) | {'overall_success_mean': 0.0, 'overall_success_std': 0.0}, []
+
+    monkeypatch.setattr(planners, 'one_planner', fake_planner)
+    out = str(tmp_path / 'two.json')
+    monkeypatch.setattr(sys, 'argv', [*argv, '--coarse-checkpoint', 'HIGH0', 'HIGH1', '--out', out])
+    planners.main()
+    assert seen == [('paper', ['HIGH0', 'HIGH1'])]  # Alg. 2 alone, each run's coarse level from its own pair
+
+
+def test_merge_keeps_each_seeds_coarse_run(tmp_path):
+    rows = [planner_row(s, {'task1': s}, 1.0) | {'coarse_runs': [f'HIGH{i}']} for i, s in enumerate((10.0, 30.0))]
+    files = [write(tmp_path, f'{i}.json', i, {'mcplanner2': row}) for i, row in enumerate(rows)]
+    assert merge(files)['planners']['mcplanner2']['coarse_runs'] == ['HIGH0', 'HIGH1']
 
 
 def test_every_planner_row_resolves_to_its_planning_on_the_ant():

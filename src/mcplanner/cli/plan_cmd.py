@@ -78,7 +78,7 @@ def full_states(env, start_xy, goal_xy):
 
 def run(args):
     from mcplanner.planners.query import plan_query
-    from mcplanner.training.components import load_trained
+    from mcplanner.training.components import load_coarse_run, load_trained
 
     if not has_maze(args.dataset):
         raise UserError('mcplanner plan draws maze plans; it supports pointmaze and antmaze datasets')
@@ -95,7 +95,7 @@ def run(args):
     start, goal = full_states(env, start_xy, goal_xy)
     env.close()
     config, _ = planning_from_args(args, trained.config)
-    q = plan_query(trained, config, start, goal, args.seed, args.stride)
+    q = plan_query(trained, config, start, goal, args.seed, args.stride, coarse=load_coarse_run(config))
     path = args.out or os.path.join(args.checkpoint, 'plan.png')
     title = f'{args.dataset}: coarse stride {q.stride}, {q.latency_ms:.1f} ms per decision'
     plot_plan(path, geometry, start, goal, coarse=q.coarse, dense=q.dense, title=title)

@@ -150,6 +150,7 @@ class PlannerConfig:
     dense_stride: int = 1  # stride of the executed level (> 1: jumpy plans, executed through inverse dynamics)
     execute: Execute = Execute.ACTIONS  # what the closed loop executes (a state-only model: always INVERSE)
     track_ahead: int = 1  # with INVERSE: the plan's state this many steps ahead is the inverse model's target
+    coarse_run: str = ''  # a second run's folder whose GCTM plans the coarse level (MCPlanner-2; '': this run's)
 
 
 @dataclasses.dataclass(frozen=True)

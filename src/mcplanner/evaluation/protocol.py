@@ -19,6 +19,7 @@ from mcplanner.errors import UserError
 from mcplanner.evaluation import progress
 from mcplanner.planners.closed_loop import INVERSE_CONTROLLERS, EpisodeLog, run_episodes
 from mcplanner.planners.planner import make_planner
+from mcplanner.training.components import load_coarse_run
 
 # Envs stepped together at most, per dataset family (absent: all of the protocol's episodes at once). A manipspace
 # env holds about 170 MB (its MuJoCo model and dm_control's MJCF tree), so the protocol's 250 at once need 42 GB;
@@ -177,7 +178,7 @@ def evaluate(
             f"controller {controller!r} drives the inverse model toward the router's target; plan with "
             '--set planner.execute=inverse'
         )
-    planner = make_planner(trained, config)
+    planner = make_planner(trained, config, load_coarse_run(config))
     resets, task_of = protocol_order(tasks, episodes_per_task, seed)
     limit = get_spec(trained.dataset).eval_max_steps
     store = None

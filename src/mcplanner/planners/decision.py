@@ -8,7 +8,8 @@ DV's jumpy plans: 16) from the current state to that subgoal (or straight to the
 dense window: then the coarse plan is not computed unless another row of the batch needs it); its actions are
 executed.
 With routing (routing.waypoints > 0), a goal beyond routing.reach steps is replaced, for this decision, by the
-waypoint that planners/routing/target.py picks.
+waypoint that planners/routing/target.py picks. With planner.coarse_run (MCPlanner-2) the coarse level is planned
+by that run's model (Planner.coarse_level), the dense level by this run's.
 """
 
 import functools
@@ -123,7 +124,8 @@ def decide(planner, obs, goal, rng, *, to_goal=None, warm=None, force_stride=Non
     j = jnp.minimum(jnp.ceil(dense_span / stride).astype(jnp.int32), pm.horizon - 1)
     warm_coarse, warm_dense = (None, None) if warm is None else warm
     near = (stride <= dense_stride) | (distance <= dense_span)
-    coarse = coarse_plan(planner, obs, target, stride, k_coarse, warm_coarse, ~near)
+    coarse_planner = planner if planner.coarse_level is None else planner.coarse_level
+    coarse = coarse_plan(coarse_planner, obs, target, stride, k_coarse, warm_coarse, ~near)
     subgoal = jnp.where(near[:, None], target, coarse.states[jnp.arange(obs.shape[0]), j])
     # The keyframe where the executed part of the dense plan ends.
     progress_at = min(-(-pc.replan_every // dense_stride), pm.horizon - 1) if pc.dense_value == 'progress' else 0

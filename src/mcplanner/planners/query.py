@@ -23,10 +23,11 @@ class QueryResult:
     waypoints: int  # waypoints the planner may route through (0: no routing)
 
 
-def plan_query(trained, config, start, goal, seed=0, force_stride=None, repeats=10):
-    """start, goal [obs] raw units -> QueryResult, planned with `config` (a Config) on the trained run."""
+def plan_query(trained, config, start, goal, seed=0, force_stride=None, repeats=10, coarse=None):
+    """start, goal [obs] raw units -> QueryResult, planned with `config` (a Config) on the trained run (`coarse`:
+    the TrainedModel of planner.coarse_run, as make_planner takes it)."""
     t0 = time.perf_counter()
-    planner = make_planner(trained, config)
+    planner = make_planner(trained, config, coarse)
     norm = trained.normalizer
     s, g = norm.norm_obs(np.asarray(start, np.float32)[None]), norm.norm_obs(np.asarray(goal, np.float32)[None])
     to_goal = routing_lib.to_goals(planner, g)

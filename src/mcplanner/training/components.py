@@ -76,6 +76,11 @@ class TrainedModel:
     inverse_params: dict | None = None
 
 
+def load_coarse_run(config):
+    """The TrainedModel of `config`'s planner.coarse_run (MCPlanner-2's coarse-level model), or None."""
+    return load_trained(config.planner.coarse_run) if config.planner.coarse_run else None
+
+
 def load_trained(workdir, step=None):
     mngr = checkpoint.manager(run_folder.path(workdir, run_folder.CHECKPOINTS), read_only=True)
     if mngr.latest_step() is None:
