@@ -15,6 +15,7 @@ the evaluation seed and the episodes per task. Cells without a file are printed 
 import argparse
 
 from mcplanner import hardware
+from mcplanner.evaluation.reference import ABLATIONS
 from mcplanner.storage import read_json, write_json
 
 # table -> (what varies, its columns in the paper's order); a column is a --row label or a sweep axis value
@@ -25,35 +26,10 @@ TABLES = {
     'table5': ('variant', ('mcplanner', 'no_ctrl')),
     'table6': ('refine_steps', (0, 2, 4)),
 }
-ROWS = ('mcplanner', 'mcplanner2', 'no_ms', 'no_ot', 'no_ctrl')
+ROWS = tuple(
+    dict.fromkeys(c for axis, columns in TABLES.values() if axis == 'variant' for c in columns)
+)  # --row labels
 DEFAULT_PLANNER = {'mcplanner2': 'mcplanner2'}  # else as_published
-# The paper's PointMaze navigate figures (mean over its seeds), Tables 2, 3, 5 and 6; Figure 3 gives no numbers.
-PAPER = {
-    'pointmaze-medium-navigate-v0': {
-        'table2': (86, 67, 79, 81),
-        'table3': (79, 86, 87),
-        'table5': (86, 85),
-        'table6': (81, 86, 87),
-    },
-    'pointmaze-large-navigate-v0': {
-        'table2': (81, 60, 72, 75),
-        'table3': (71, 81, 81),
-        'table5': (81, 78),
-        'table6': (75, 81, 82),
-    },
-    'pointmaze-giant-navigate-v0': {
-        'table2': (68, 45, 57, 61),
-        'table3': (55, 68, 69),
-        'table5': (68, 64),
-        'table6': (61, 68, 69),
-    },
-    'pointmaze-teleport-navigate-v0': {
-        'table2': (45, 21, 32, 39),
-        'table3': (29, 45, 45),
-        'table5': (45, 41),
-        'table6': (39, 45, 46),
-    },
-}
 
 
 def cell(mean, std, seeds, length, source):
@@ -121,7 +97,7 @@ def assemble(rows, sweeps):
         'eval_seed': eval_seed,
         'episodes_per_task': episodes,
         'tables': tables,
-        'paper': {k: dict(zip(map(str, TABLES[k][1]), v, strict=True)) for k, v in PAPER.get(dataset, {}).items()},
+        'paper': {k: dict(zip(map(str, TABLES[k][1]), v, strict=True)) for k, v in ABLATIONS.get(dataset, {}).items()},
     }
 
 

@@ -81,3 +81,11 @@ def test_files_of_other_episodes_a_missing_row_or_a_routed_sweep_are_refused(tmp
     with pytest.raises(SystemExit, match='LABEL one of'):
         parse_row('w/o_ms=F.json')
     assert parse_row('no_ot=F.json:routed') == ('no_ot', ('F.json', 'routed'))
+
+
+def test_the_papers_ablation_figures_agree_with_its_table_1_where_they_are_the_full_model():
+    from mcplanner.evaluation.reference import ABLATIONS, PUBLISHED
+
+    for dataset, tables in ABLATIONS.items():
+        full = PUBLISHED[dataset][0]
+        assert (tables['table2'][0], tables['table3'][1], tables['table5'][0], tables['table6'][1]) == (full,) * 4

@@ -129,7 +129,7 @@ def _check_same_space(trained, other, path):
             f'planner.coarse_run {path} is a run of (dataset, horizon, obs dim, act dim) {theirs}, this one of '
             f'{mine}; train the coarse model on the same dataset and horizon'
         )
-    if str(other.config.train.method) != 'mcplanner':
+    if other.config.train.method != configs.Method.MCPLANNER:
         raise UserError(f'planner.coarse_run {path} is a {other.config.train.method} run; it must be a GCTM')
     a, b = trained.normalizer.to_dict(), other.normalizer.to_dict()
     if any(not np.allclose(a[k], b[k]) for k in a):
