@@ -25,3 +25,55 @@ def test_unet_contract_and_zero_initialized_output():
         changed = list(args)
         changed[i] = other
         assert np.abs(net.apply(bumped, *changed) - base).max() > 1e-4, f'input {i} does not reach the output'
+
+
+def test_group_norm_equals_flax_group_norm_with_its_parameters():
+    """The U-Net's GroupNorm (group sums as matrix products) is flax.linen.GroupNorm: the same parameter tree, and
+    to float tolerance the same outputs and gradients, for random inputs, scales and biases."""
+    import flax.linen as nn
+
+    from mcplanner.networks.group_norm import GroupNorm
+
+    x = 3.0 + 2.0 * jax.random.normal(jax.random.PRNGKey(1), (3, 8, 12))
+    ours, theirs = GroupNorm(num_groups=4), nn.GroupNorm(num_groups=4)
+    params = theirs.init(jax.random.PRNGKey(0), x)
+    assert jax.tree.structure(ours.init(jax.random.PRNGKey(0), x)) == jax.tree.structure(params)
+    params = jax.tree.map(lambda a: a + jax.random.normal(jax.random.PRNGKey(2), a.shape), params)
+    np.testing.assert_allclose(ours.apply(params, x), theirs.apply(params, x), atol=1e-5)
+    # Each group of 3 channels has mean 0 and variance 1 over (H, its channels) before the affine map.
+    unit = {'params': {'scale': jnp.ones(12), 'bias': jnp.zeros(12)}}
+    groups = ours.apply(unit, x).reshape(3, 8, 4, 3)
+    np.testing.assert_allclose(groups.mean(axis=(1, 3)), 0.0, atol=1e-5)
+    np.testing.assert_allclose(groups.var(axis=(1, 3)), 1.0, atol=1e-4)
+    loss = lambda module: lambda p, x: jnp.sum(jnp.sin(module.apply(p, x)))  # noqa: E731
+    ours_grads = jax.tree.leaves(jax.grad(loss(ours), argnums=(0, 1))(params, x))
+    theirs_grads = jax.tree.leaves(jax.grad(loss(theirs), argnums=(0, 1))(params, x))
+    assert len(ours_grads) == len(theirs_grads) == 3  # scale, bias and the input
+    for u, v in zip(ours_grads, theirs_grads, strict=True):
+        np.testing.assert_allclose(u, v, atol=1e-4)
+
+
+def test_unet_loads_parameters_of_the_flax_group_norm_unet(monkeypatch):
+    """Checkpoints written with flax.linen.GroupNorm in the U-Net load and give the same outputs: the normalization
+    layers keep its names and shapes."""
+    import flax.linen as nn
+
+    from mcplanner.networks import unet
+
+    net = TemporalUNet(out_dim=4, width=8, channel_mults=(1, 2), emb_dim=16)
+    args = (jax.random.normal(jax.random.PRNGKey(0), (2, 16, 4)), jnp.ones(2), jnp.full(2, 0.5), jnp.ones((2, 5)))
+    with monkeypatch.context() as patched:
+        patched.setattr(unet, 'GroupNorm', nn.GroupNorm)
+        flax_params = net.init(jax.random.PRNGKey(0), *args)
+        flax_params = jax.tree.map(lambda a: a + 0.1 * jnp.cos(jnp.arange(a.size).reshape(a.shape)), flax_params)
+        flax_out = net.apply(flax_params, *args)
+    assert jax.tree.structure(net.init(jax.random.PRNGKey(0), *args)) == jax.tree.structure(flax_params)
+    assert 'GroupNorm_0' in flax_params['params']['ResBlock_0']
+    np.testing.assert_allclose(net.apply(flax_params, *args), flax_out, atol=1e-4)
+
+
+def test_group_norm_refuses_channels_that_do_not_split():
+    from mcplanner.networks.group_norm import GroupNorm
+
+    with np.testing.assert_raises_regex(ValueError, '6 channels do not split into 4 groups'):
+        GroupNorm(num_groups=4).init(jax.random.PRNGKey(0), jnp.zeros((1, 2, 6)))

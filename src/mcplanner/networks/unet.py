@@ -10,6 +10,7 @@ import flax.linen as nn
 import jax.numpy as jnp
 
 from mcplanner.networks.embeddings import positional_embedding
+from mcplanner.networks.group_norm import GroupNorm
 
 
 def _groups(channels):
@@ -25,11 +26,11 @@ class ResBlock(nn.Module):
 
     @nn.compact
     def __call__(self, x, emb):
-        h = nn.silu(nn.GroupNorm(num_groups=_groups(x.shape[-1]))(x))
+        h = nn.silu(GroupNorm(num_groups=_groups(x.shape[-1]))(x))
         h = nn.Conv(self.channels, (self.kernel,))(h)
         # FiLM: the time and condition embedding scales and shifts every channel.
         scale, shift = jnp.split(nn.Dense(2 * self.channels)(emb), 2, axis=-1)
-        h = nn.GroupNorm(num_groups=_groups(self.channels))(h) * (1.0 + scale[:, None]) + shift[:, None]
+        h = GroupNorm(num_groups=_groups(self.channels))(h) * (1.0 + scale[:, None]) + shift[:, None]
         h = nn.Conv(self.channels, (self.kernel,), kernel_init=nn.initializers.zeros)(nn.silu(h))
         skip = x if x.shape[-1] == self.channels else nn.Conv(self.channels, (1,))(x)
         return (skip + h) / jnp.sqrt(2.0)
@@ -63,5 +64,5 @@ class TemporalUNet(nn.Module):
                 h = jnp.repeat(h, 2, axis=1)
                 h = nn.Conv(h.shape[-1], (3,))(h)
             h = ResBlock(self.width * mult, self.kernel)(jnp.concatenate([h, skips[level]], axis=-1), emb)
-        h = nn.silu(nn.GroupNorm(num_groups=_groups(h.shape[-1]))(h))
+        h = nn.silu(GroupNorm(num_groups=_groups(h.shape[-1]))(h))
         return nn.Conv(self.out_dim, (self.kernel,), kernel_init=nn.initializers.zeros)(h)
