@@ -77,3 +77,24 @@ def test_group_norm_refuses_channels_that_do_not_split():
 
     with np.testing.assert_raises_regex(ValueError, '6 channels do not split into 4 groups'):
         GroupNorm(num_groups=4).init(jax.random.PRNGKey(0), jnp.zeros((1, 2, 6)))
+
+
+def test_norm_bench_swaps_only_the_normalization():
+    """bench/norm_bench.py's flax variant is the same U-Net with flax.linen.GroupNorm (the same outputs for the same
+    parameters), its 'none' variant differs, and the project's U-Net keeps its GroupNorm after tracing either."""
+    import os
+    import sys
+
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'bench'))
+    import norm_bench
+    from mcplanner.networks import group_norm, unet
+
+    fields = dict(out_dim=4, width=8, channel_mults=(1, 2), emb_dim=16)
+    ours = TemporalUNet(**fields)
+    args = (jax.random.normal(jax.random.PRNGKey(0), (2, 16, 4)), jnp.ones(2), jnp.full(2, 0.5), jnp.ones((2, 5)))
+    params = ours.init(jax.random.PRNGKey(0), *args)
+    params = jax.tree.map(lambda a: a + 0.1 * jnp.cos(jnp.arange(a.size).reshape(a.shape)), params)
+    flax_net, bare = norm_bench._unet_with('flax')(**fields), norm_bench._unet_with('none')(**fields)
+    np.testing.assert_allclose(flax_net.apply(params, *args), ours.apply(params, *args), atol=1e-4)
+    assert np.abs(bare.apply(params, *args) - ours.apply(params, *args)).max() > 1e-2
+    assert unet.GroupNorm is group_norm.GroupNorm
