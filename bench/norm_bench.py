@@ -1,12 +1,13 @@
 """The U-Net's group normalization: networks/group_norm.GroupNorm against flax.linen.GroupNorm, side by side.
 
-    python bench/norm_bench.py [--configs cpu paper] [--out docs/results/norm_bench.json]
+    python bench/norm_bench.py [--configs cpu [paper]] [--out docs/results/norm_bench.json]
 
 The same freshly initialized networks (the parameters are interchangeable) timed round-robin in one run, with
 each normalization: the U-Net's forward pass at the planner's batch (N candidates of one query), its gradient
 with respect to the input (what refinement takes) and with respect to the parameters (what training takes,
-at the config's batch size), and the routed decision of bench/plan_bench.py's headline (N 16, K 5, r 2, one
-query). Also the share of the forward pass that normalization takes, from a U-Net with it removed.
+at the config's batch size), and the two-level decision for one query without routing (N 16, K 5, r 2: the
+config's planner on bench/plan_bench.py's freshly initialized networks). Also the share of the forward pass that
+normalization takes, from a U-Net with it removed.
 """
 
 import argparse
@@ -67,7 +68,7 @@ def bench(name, repeats):
     base = fresh_planner(name)
     gctm = base.model.gctm
     own = [f.name for f in dataclasses.fields(gctm.net) if f.init and f.name not in ('parent', 'name')]
-    fields = {name: getattr(gctm.net, name) for name in own}
+    fields = {field: getattr(gctm.net, field) for field in own}
     r = np.random.default_rng(0)
     key = jax.random.PRNGKey(0)
     fns = {}

@@ -3,9 +3,9 @@
 The same function and parameters as `flax.linen.GroupNorm` (its `scale` and `bias`, epsilon 1e-6, the variance as
 E[x^2] - E[x]^2 clipped at 0), so that checkpoints of either load into the other. Flax reshapes C into (groups,
 C / groups) and reduces over H and the channels of each group; XLA's CPU backend runs those strided reductions
-slowly, and they took 40% of the U-Net's forward time at the planner's batch of 16 candidates
-(docs/RESULTS.md, "Decision latency"). Here a group's sums are one contraction with a [C, groups] indicator
-matrix, and the normalization and the affine map fold into one multiply-add per element.
+slowly: they took 31% of the `cpu` U-Net's forward time at the planner's batch of 16 candidates
+(bench/norm_bench.py; docs/RESULTS.md, "Decision latency"). Here a group's sums are one contraction with a
+[C, groups] indicator matrix, and the normalization and the affine map fold into one multiply-add per element.
 """
 
 import flax.linen as nn
