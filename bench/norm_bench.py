@@ -11,7 +11,6 @@ normalization takes, from a U-Net with it removed.
 """
 
 import argparse
-import contextlib
 import dataclasses
 import sys
 import time
@@ -22,7 +21,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from mcplanner import configs, hardware
-from mcplanner.networks import unet
 from mcplanner.planners.decision import decide
 from mcplanner.storage import write_json
 
@@ -37,43 +35,18 @@ class _Identity(nn.Module):
         return x
 
 
-_NORMS = {'flax': nn.GroupNorm, 'none': _Identity}
-
-
-@contextlib.contextmanager
-def _norm(kind):
-    """unet's GroupNorm replaced while a network of `kind` is traced."""
-    ours = unet.GroupNorm
-    unet.GroupNorm = _NORMS.get(kind, ours)
-    try:
-        yield
-    finally:
-        unet.GroupNorm = ours
-
-
-def _unet_with(kind):
-    """A TemporalUNet subclass (its own jit cache entry) that traces with the `kind` normalization."""
-
-    class Net(unet.TemporalUNet):
-        def __call__(self, *args):
-            with _norm(kind):
-                return super().__call__(*args)
-
-    Net.__name__ = f'TemporalUNet_{kind}'
-    return Net
+NORMS = {'flax': nn.GroupNorm, 'none': _Identity}  # beside the U-Net's own (networks/group_norm.GroupNorm)
 
 
 def bench(name, repeats):
     config = configs.load(name)
     base = fresh_planner(name)
     gctm = base.model.gctm
-    own = [f.name for f in dataclasses.fields(gctm.net) if f.init and f.name not in ('parent', 'name')]
-    fields = {field: getattr(gctm.net, field) for field in own}
     r = np.random.default_rng(0)
     key = jax.random.PRNGKey(0)
     fns = {}
     for kind in ('ours', 'flax', 'none'):
-        net = gctm.net if kind == 'ours' else _unet_with(kind)(**fields)
+        net = gctm.net if kind == 'ours' else gctm.net.clone(norm=NORMS[kind])
         planner = base.replace(model=dataclasses.replace(base.model, gctm=dataclasses.replace(gctm, net=net)))
         for label, b in (('plan', base.config.num_candidates), ('train', config.train.batch_size)):
             x = jnp.asarray(r.normal(size=(b, config.model.horizon, net.out_dim)), jnp.float32)

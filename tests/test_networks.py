@@ -53,23 +53,19 @@ def test_group_norm_equals_flax_group_norm_with_its_parameters():
         np.testing.assert_allclose(u, v, atol=1e-4)
 
 
-def test_unet_loads_parameters_of_the_flax_group_norm_unet(monkeypatch):
+def test_unet_loads_parameters_of_the_flax_group_norm_unet():
     """Checkpoints written with flax.linen.GroupNorm in the U-Net load and give the same outputs: the normalization
     layers keep its names and shapes."""
     import flax.linen as nn
 
-    from mcplanner.networks import unet
-
-    net = TemporalUNet(out_dim=4, width=8, channel_mults=(1, 2), emb_dim=16)
+    fields = dict(out_dim=4, width=8, channel_mults=(1, 2), emb_dim=16)
+    net, flax_net = TemporalUNet(**fields), TemporalUNet(**fields, norm=nn.GroupNorm)
     args = (jax.random.normal(jax.random.PRNGKey(0), (2, 16, 4)), jnp.ones(2), jnp.full(2, 0.5), jnp.ones((2, 5)))
-    with monkeypatch.context() as patched:
-        patched.setattr(unet, 'GroupNorm', nn.GroupNorm)
-        flax_params = net.init(jax.random.PRNGKey(0), *args)
-        flax_params = jax.tree.map(lambda a: a + 0.1 * jnp.cos(jnp.arange(a.size).reshape(a.shape)), flax_params)
-        flax_out = net.apply(flax_params, *args)
+    flax_params = flax_net.init(jax.random.PRNGKey(0), *args)
+    flax_params = jax.tree.map(lambda a: a + 0.1 * jnp.cos(jnp.arange(a.size).reshape(a.shape)), flax_params)
     assert jax.tree.structure(net.init(jax.random.PRNGKey(0), *args)) == jax.tree.structure(flax_params)
     assert 'GroupNorm_0' in flax_params['params']['ResBlock_0']
-    np.testing.assert_allclose(net.apply(flax_params, *args), flax_out, atol=1e-4)
+    np.testing.assert_allclose(net.apply(flax_params, *args), flax_net.apply(flax_params, *args), atol=1e-4)
 
 
 def test_group_norm_refuses_channels_that_do_not_split():
@@ -81,20 +77,19 @@ def test_group_norm_refuses_channels_that_do_not_split():
 
 def test_norm_bench_swaps_only_the_normalization():
     """bench/norm_bench.py's flax variant is the same U-Net with flax.linen.GroupNorm (the same outputs for the same
-    parameters), its 'none' variant differs, and the project's U-Net keeps its GroupNorm after tracing either."""
+    parameters), its 'none' variant differs, and the U-Net's default stays the project's GroupNorm."""
     import os
     import sys
 
     sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'bench'))
     import norm_bench
-    from mcplanner.networks import group_norm, unet
+    from mcplanner.networks import group_norm
 
-    fields = dict(out_dim=4, width=8, channel_mults=(1, 2), emb_dim=16)
-    ours = TemporalUNet(**fields)
+    ours = TemporalUNet(out_dim=4, width=8, channel_mults=(1, 2), emb_dim=16)
     args = (jax.random.normal(jax.random.PRNGKey(0), (2, 16, 4)), jnp.ones(2), jnp.full(2, 0.5), jnp.ones((2, 5)))
     params = ours.init(jax.random.PRNGKey(0), *args)
     params = jax.tree.map(lambda a: a + 0.1 * jnp.cos(jnp.arange(a.size).reshape(a.shape)), params)
-    flax_net, bare = norm_bench._unet_with('flax')(**fields), norm_bench._unet_with('none')(**fields)
+    flax_net, bare = (ours.clone(norm=norm_bench.NORMS[kind]) for kind in ('flax', 'none'))
     np.testing.assert_allclose(flax_net.apply(params, *args), ours.apply(params, *args), atol=1e-4)
     assert np.abs(bare.apply(params, *args) - ours.apply(params, *args)).max() > 1e-2
-    assert unet.GroupNorm is group_norm.GroupNorm
+    assert ours.norm is group_norm.GroupNorm

@@ -23,14 +23,15 @@ def _groups(channels):
 class ResBlock(nn.Module):
     channels: int
     kernel: int
+    norm: type = GroupNorm
 
     @nn.compact
     def __call__(self, x, emb):
-        h = nn.silu(GroupNorm(num_groups=_groups(x.shape[-1]))(x))
+        h = nn.silu(self.norm(num_groups=_groups(x.shape[-1]))(x))
         h = nn.Conv(self.channels, (self.kernel,))(h)
         # FiLM: the time and condition embedding scales and shifts every channel.
         scale, shift = jnp.split(nn.Dense(2 * self.channels)(emb), 2, axis=-1)
-        h = GroupNorm(num_groups=_groups(self.channels))(h) * (1.0 + scale[:, None]) + shift[:, None]
+        h = self.norm(num_groups=_groups(self.channels))(h) * (1.0 + scale[:, None]) + shift[:, None]
         h = nn.Conv(self.channels, (self.kernel,), kernel_init=nn.initializers.zeros)(nn.silu(h))
         skip = x if x.shape[-1] == self.channels else nn.Conv(self.channels, (1,))(x)
         return (skip + h) / jnp.sqrt(2.0)
@@ -42,6 +43,7 @@ class TemporalUNet(nn.Module):
     channel_mults: Sequence[int] = (1, 2, 4)
     kernel: int = 5
     emb_dim: int = 128
+    norm: type = GroupNorm  # the normalization module (bench/norm_bench.py times flax.linen.GroupNorm in its place)
 
     @nn.compact
     def __call__(self, x, t, s, cond):
@@ -54,15 +56,15 @@ class TemporalUNet(nn.Module):
         h = nn.Conv(self.width, (self.kernel,))(x)
         skips = []
         for level, mult in enumerate(self.channel_mults):
-            h = ResBlock(self.width * mult, self.kernel)(h, emb)
+            h = ResBlock(self.width * mult, self.kernel, self.norm)(h, emb)
             skips.append(h)
             if level < len(self.channel_mults) - 1:
                 h = nn.Conv(h.shape[-1], (3,), strides=(2,))(h)
-        h = ResBlock(h.shape[-1], self.kernel)(h, emb)
+        h = ResBlock(h.shape[-1], self.kernel, self.norm)(h, emb)
         for level, mult in reversed(list(enumerate(self.channel_mults))):
             if level < len(self.channel_mults) - 1:
                 h = jnp.repeat(h, 2, axis=1)
                 h = nn.Conv(h.shape[-1], (3,))(h)
-            h = ResBlock(self.width * mult, self.kernel)(jnp.concatenate([h, skips[level]], axis=-1), emb)
-        h = nn.silu(GroupNorm(num_groups=_groups(h.shape[-1]))(h))
+            h = ResBlock(self.width * mult, self.kernel, self.norm)(jnp.concatenate([h, skips[level]], axis=-1), emb)
+        h = nn.silu(self.norm(num_groups=_groups(h.shape[-1]))(h))
         return nn.Conv(self.out_dim, (self.kernel,), kernel_init=nn.initializers.zeros)(h)
