@@ -8,8 +8,23 @@ import numpy as np
 from mcplanner.networks.unet import TemporalUNet
 
 
+def _small_unet(**fields):
+    """The U-Net these tests build: 4 channels, width 8, two levels."""
+    return TemporalUNet(out_dim=4, width=8, channel_mults=(1, 2), emb_dim=16, **fields)
+
+
+def _unet_inputs():
+    """(x [2, 16, 4], t, s, cond) for _small_unet."""
+    return jax.random.normal(jax.random.PRNGKey(0), (2, 16, 4)), jnp.ones(2), jnp.full(2, 0.5), jnp.ones((2, 5))
+
+
+def _bumped(params, scale):
+    """params moved off their initialization by a fixed pattern (the zero-initialized output layer included)."""
+    return jax.tree.map(lambda a: a + scale * jnp.cos(jnp.arange(a.size).reshape(a.shape)), params)
+
+
 def test_unet_contract_and_zero_initialized_output():
-    net = TemporalUNet(out_dim=4, width=8, channel_mults=(1, 2), emb_dim=16)
+    net = _small_unet()
     b, h = 2, 16
     x = jax.random.normal(jax.random.PRNGKey(0), (b, h, 4))
     args = (x, jnp.full((b,), 0.7), jnp.full((b,), 0.2), jnp.ones((b, 5)))
@@ -17,7 +32,7 @@ def test_unet_contract_and_zero_initialized_output():
     out = jax.jit(net.apply)(params, *args)
     assert out.shape == (b, h, 4)
     np.testing.assert_array_equal(out, 0.0)
-    bumped = jax.tree.map(lambda a: a + 0.01 * jnp.cos(jnp.arange(a.size).reshape(a.shape)), params)
+    bumped = _bumped(params, 0.01)
     base = net.apply(bumped, *args)
     assert np.all(np.isfinite(base)) and np.abs(base).max() > 0
     # Each of x, t, s and the condition changes the output.
@@ -58,11 +73,9 @@ def test_unet_loads_parameters_of_the_flax_group_norm_unet():
     layers keep its names and shapes."""
     import flax.linen as nn
 
-    fields = dict(out_dim=4, width=8, channel_mults=(1, 2), emb_dim=16)
-    net, flax_net = TemporalUNet(**fields), TemporalUNet(**fields, norm=nn.GroupNorm)
-    args = (jax.random.normal(jax.random.PRNGKey(0), (2, 16, 4)), jnp.ones(2), jnp.full(2, 0.5), jnp.ones((2, 5)))
-    flax_params = flax_net.init(jax.random.PRNGKey(0), *args)
-    flax_params = jax.tree.map(lambda a: a + 0.1 * jnp.cos(jnp.arange(a.size).reshape(a.shape)), flax_params)
+    net, flax_net = _small_unet(), _small_unet(norm=nn.GroupNorm)
+    args = _unet_inputs()
+    flax_params = _bumped(flax_net.init(jax.random.PRNGKey(0), *args), 0.1)
     assert jax.tree.structure(net.init(jax.random.PRNGKey(0), *args)) == jax.tree.structure(flax_params)
     assert 'GroupNorm_0' in flax_params['params']['ResBlock_0']
     np.testing.assert_allclose(net.apply(flax_params, *args), flax_net.apply(flax_params, *args), atol=1e-4)
@@ -85,10 +98,9 @@ def test_norm_bench_swaps_only_the_normalization():
     import norm_bench
     from mcplanner.networks import group_norm
 
-    ours = TemporalUNet(out_dim=4, width=8, channel_mults=(1, 2), emb_dim=16)
-    args = (jax.random.normal(jax.random.PRNGKey(0), (2, 16, 4)), jnp.ones(2), jnp.full(2, 0.5), jnp.ones((2, 5)))
-    params = ours.init(jax.random.PRNGKey(0), *args)
-    params = jax.tree.map(lambda a: a + 0.1 * jnp.cos(jnp.arange(a.size).reshape(a.shape)), params)
+    ours = _small_unet()
+    args = _unet_inputs()
+    params = _bumped(ours.init(jax.random.PRNGKey(0), *args), 0.1)
     flax_net, bare = (ours.clone(norm=norm_bench.NORMS[kind]) for kind in ('flax', 'none'))
     np.testing.assert_allclose(flax_net.apply(params, *args), ours.apply(params, *args), atol=1e-4)
     assert np.abs(bare.apply(params, *args) - ours.apply(params, *args)).max() > 1e-2
