@@ -25,16 +25,12 @@ sys.path.insert(0, __file__.rsplit('/', 1)[0])
 from common import REPLAN, validation_parser, validation_plans  # noqa: E402
 
 
-def main():
-    p = validation_parser(__doc__)
-    args = p.parse_args()
-    tm = load_trained(args.checkpoint, args.step)
-    env = make_eval_env(tm.dataset)
-    geo = MazeGeometry.from_env(env)
-    env.close()
-    q = args.queries
+def validity_rows(plans, geo):
+    """{stride: {source: metrics}} of validation_plans' (stride, batch, source, states, actions) in raw units:
+    the share of keyframes inside walls, of plans with one, the mean action norm and (stride 1) the norm of the
+    mean of the first REPLAN actions."""
     rows = {}
-    for stride, _, name, states, acts in validation_plans(tm, args.dataset_dir, q):
+    for stride, _, name, states, acts in plans:
         walls = geo.in_wall(states)
         row = rows.setdefault(stride, {})[name] = {
             'keyframes_in_walls': float(walls.mean()),
@@ -43,6 +39,17 @@ def main():
         }
         if stride == 1:
             row[f'net_action_norm_first_{REPLAN}'] = float(np.linalg.norm(acts[:, :REPLAN].mean(1), axis=-1).mean())
+    return rows
+
+
+def main():
+    p = validation_parser(__doc__)
+    args = p.parse_args()
+    tm = load_trained(args.checkpoint, args.step)
+    env = make_eval_env(tm.dataset)
+    geo = MazeGeometry.from_env(env)
+    env.close()
+    rows = validity_rows(validation_plans(tm, args.dataset_dir, args.queries), geo)
     for stride, by_name in rows.items():
         print(
             f'stride {stride:2d}: '
@@ -63,7 +70,7 @@ def main():
         'checkpoint': args.checkpoint,
         'step': tm.step,
         'dataset': tm.dataset,
-        'queries_per_stride': q,
+        'queries_per_stride': args.queries,
         'by_stride': rows,
         **hardware.provenance(),
     }

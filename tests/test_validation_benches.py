@@ -1,5 +1,5 @@
-"""The validation benches: the plans they compare (bench/common.validation_plans) and bench/object_validity.py's
-cube measures, exactly, on cube-single plans whose answers are known."""
+"""The validation benches: the plans they compare (bench/common.validation_plans), bench/plan_validity.py's maze
+measures and bench/object_validity.py's cube measures, exactly, on plans whose answers are known."""
 
 import os
 import sys
@@ -7,11 +7,13 @@ import sys
 import numpy as np
 
 from mcplanner.data import objects
+from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.training.components import load_trained
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'bench'))
 from common import validation_plans, validation_windows  # noqa: E402
 from object_validity import cube_validity  # noqa: E402
+from plan_validity import validity_rows  # noqa: E402
 
 CUBE = slice(19, 22)
 
@@ -96,3 +98,23 @@ def test_first_action_asks_the_inverse_model_for_the_data_state_ahead(tiny_run):
     np.testing.assert_allclose(tm.normalizer.norm_act(out)[0, :, 0], gaps, rtol=1e-5)
     rows = compare(tm, None, 3, 1)
     assert list(rows) == ['data mean', 'G(x1,1,0)', 'two-step chain', 'FM Euler 20', 'inverse model, 1 ahead']
+
+
+def test_plan_validity_counts_keyframes_in_walls_and_action_norms():
+    # free cells (1, 1), (1, 2), (2, 2) of a 4 x 4 map: xy (0, 0) and (4, 0) are free, (-4, 0) and (0, 4) walls
+    walls = np.array([[1, 1, 1, 1], [1, 0, 0, 1], [1, 1, 0, 1], [1, 1, 1, 1]])
+    geo = MazeGeometry(walls, maze_unit=4.0, offset=(4.0, 4.0))
+    h = 10
+    free = np.tile([[0.0, 0.0]], (h, 1))
+    through_wall = free.copy()
+    through_wall[3:5] = [-4.0, 0.0]  # 2 of 10 keyframes
+    states = np.stack([free, through_wall])
+    acts = np.zeros((2, h, 2))
+    acts[0, :, 0] = 1.0  # norm 1 at every keyframe, all in one direction
+    acts[1, :, 0] = np.where(np.arange(h) % 2 == 0, 0.5, -0.5)  # norm 0.5, zig-zag: its first 8 average to 0
+    rows = validity_rows([(1, None, 'G', states, acts), (4, None, 'G', states[:1], acts[:1])], geo)
+    assert rows[1]['G']['keyframes_in_walls'] == 2 / 20
+    assert rows[1]['G']['plans_touching_walls'] == 1 / 2
+    assert rows[1]['G']['mean_action_norm'] == 0.75
+    assert rows[1]['G']['net_action_norm_first_8'] == 0.5  # (1 + 0) / 2
+    assert rows[4]['G'] == {'keyframes_in_walls': 0.0, 'plans_touching_walls': 0.0, 'mean_action_norm': 1.0}
