@@ -1,5 +1,6 @@
-"""The validation benches: the plans they compare (bench/common.validation_plans), bench/plan_validity.py's maze
-measures and bench/object_validity.py's cube measures, exactly, on plans whose answers are known."""
+"""The validation benches: the plans they compare (bench/common.validation_plans), bench/consistency_drift.py's
+rows along the ODE, bench/plan_validity.py's maze measures and bench/object_validity.py's cube measures, exactly, on
+plans whose answers are known."""
 
 import os
 import sys
@@ -11,7 +12,8 @@ from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.training.components import load_trained
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'bench'))
-from common import validation_plans, validation_windows  # noqa: E402
+from common import validation_plans, validation_queries, validation_windows  # noqa: E402
+from consistency_drift import drift_rows, ode_path  # noqa: E402
 from object_validity import cube_validity  # noqa: E402
 from plan_validity import validity_rows  # noqa: E402
 
@@ -118,3 +120,25 @@ def test_plan_validity_counts_keyframes_in_walls_and_action_norms():
     assert rows[1]['G']['mean_action_norm'] == 0.75
     assert rows[1]['G']['net_action_norm_first_8'] == 0.5  # (1 + 0) / 2
     assert rows[4]['G'] == {'keyframes_in_walls': 0.0, 'plans_touching_walls': 0.0, 'mean_action_norm': 1.0}
+
+
+def test_drift_rows_follow_the_ode_path_to_its_endpoint(tiny_run):
+    import jax.numpy as jnp
+
+    tm = load_trained(tiny_run)
+    stride = validation_windows(tm).strides[0]
+    _, x1, cond = validation_queries(tm, validation_windows(tm), stride, 3)
+    grid = [1.0, 0.5, 0.1, 0.0]
+    path = ode_path(tm, x1, cond, grid)
+    assert path.shape == (4, *x1.shape)
+    np.testing.assert_array_equal(path[0], x1)  # the path starts at the prior draw
+    rows, ode_norm = drift_rows(tm, x1, cond, grid)
+    assert [r['t'] for r in rows] == grid
+    last = rows[-1]  # at t = 0 the "jump" is the ODE's endpoint itself
+    assert last['rms_to_ode'] == 0.0 and last['rms_actions'] == 0.0
+    assert last['jump_action_norm'] == last['denoiser_action_norm'] == ode_norm
+    od = tm.obs_dim
+    expected = np.linalg.norm(tm.normalizer.denorm_act(np.asarray(path[-1][..., od:])), axis=-1).mean()
+    np.testing.assert_allclose(ode_norm, expected, rtol=1e-6)
+    jump = tm.gctm.G(tm.params, x1, jnp.ones(3), jnp.zeros(3), cond)
+    np.testing.assert_allclose(rows[0]['rms_to_ode'], float(jnp.sqrt(jnp.mean((jump - path[-1]) ** 2))), rtol=1e-5)
