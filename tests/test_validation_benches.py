@@ -126,8 +126,8 @@ def test_drift_rows_follow_the_ode_path_to_its_endpoint(tiny_run):
     import jax.numpy as jnp
 
     tm = load_trained(tiny_run)
-    stride = validation_windows(tm).strides[0]
-    _, x1, cond = validation_queries(tm, validation_windows(tm), stride, 3)
+    windows = validation_windows(tm)
+    _, x1, cond = validation_queries(tm, windows, windows.strides[0], 3)
     grid = [1.0, 0.5, 0.1, 0.0]
     path = ode_path(tm, x1, cond, grid)
     assert path.shape == (4, *x1.shape)
