@@ -34,6 +34,10 @@ the routed planner's success on a maze (PointMaze: as_published, routed, model_o
                   level plans the way to the waypoint) and without line of sight (the waypoint may lie round a
                   corner): the model-out row walks the inverse model toward the router's waypoint itself
                   (controller 'router'), never toward the coarse plan's subgoal. Where a straight line cannot go
+    routed_goal_slack, model_out_goal_slack, routed_inverse_ahead8_goal_slack
+                  routed, model_out and routed_inverse_ahead8 with routing.goal_slack 1.5: a goal beyond the data's
+                  support (OGBench's goal noise) joins the waypoint graph (routing/sight.py; 1.5 covers the widest
+                  gap measured on giant-navigate, 1.03 units)
 
 --planning NAME takes the planner and routing of a named config (with its presets for the run's dataset) for the
 rows that use the run's own. With --out, each finished planner is written at once and a killed run resumes: the
@@ -71,6 +75,7 @@ TASKS = (1, 2, 3, 4, 5)
 INVERSE = {'planner.execute': 'inverse'}
 SMOOTHED = {'planner.execute': 'actions', 'planner.action_window': 16, 'planner.action_gain': 3.0}
 FAR = {'routing.reach': 124, 'routing.line_of_sight': False}  # waypoints beyond one dense window, round corners
+GOAL_SLACK = {'routing.goal_slack': 1.5}  # a goal beyond the data's support is in sight from its last 1.5 units
 PLANNERS = {  # name -> (named config whose planning it uses, or None for the run's own; controller; overrides)
     'as_published': ('paper', 'model', None),
     'routed': (None, 'model', None),
@@ -84,6 +89,9 @@ PLANNERS = {  # name -> (named config whose planning it uses, or None for the ru
     'model_out_inverse': (None, 'target', INVERSE),
     'routed_reach124': (None, 'model', FAR),
     'model_out_reach124': (None, 'router', INVERSE | FAR),
+    'routed_goal_slack': (None, 'model', GOAL_SLACK),
+    'model_out_goal_slack': (None, 'line', GOAL_SLACK),
+    'routed_inverse_ahead8_goal_slack': (None, 'model', INVERSE | {'planner.track_ahead': 8} | GOAL_SLACK),
     'mcplanner2': ('paper', 'model', None),  # + planner.coarse_run: each run's --coarse-checkpoint
 }
 TWO_MODELS = ('mcplanner2',)

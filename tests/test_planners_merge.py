@@ -187,3 +187,6 @@ def test_every_planner_row_resolves_to_its_planning_on_the_ant():
     assert PLANNERS['model_out_reach124'][1] == 'router' and far.routing.waypoints == 1024  # the run's routing
     smoothed = configs.planning_of(run, PLANNERS['routed_smoothed16'][2], None, dataset).planner
     assert (smoothed.execute, smoothed.action_window, smoothed.action_gain) == ('actions', 16, 3.0)  # the model's own
+    slack = configs.planning_of(run, PLANNERS['routed_inverse_ahead8_goal_slack'][2], None, dataset)
+    assert (slack.routing.goal_slack, slack.routing.line_of_sight, slack.planner.track_ahead) == (1.5, True, 8)
+    assert run.routing.goal_slack == 0.0  # off in the committed config until its rows are re-measured with it

@@ -90,6 +90,37 @@ def test_graph_edges_and_last_hops_out_of_sight_are_dropped():
     np.testing.assert_allclose(to_goal[0], [50.0, 30.0, 10.0], rtol=1e-3)  # A -> C -> B -> goal
 
 
+def test_goal_slack_leaves_out_only_the_segments_last_units():
+    occupied, origin = sight_lib.grid(l_shaped_rows(), cell=0.5)
+    s = sight_lib.make(occupied, origin, 0.5, IDENTITY, goal_slack=0.5)
+    a = jnp.array([[0.5, 0.5], [0.5, 0.5]])
+    # A goal 0.2 beyond the bottom corridor's last visited cell (y < 1.0): the segment leaves the support 0.47 from
+    # it. The corner's wall [2.5, 2.5] is still out of sight: the segment crosses cells far from it.
+    b = jnp.array([[2.0, 1.2], [2.5, 2.5]])
+    np.testing.assert_array_equal(sight_lib.in_sight(s, a, b), [False, False])
+    np.testing.assert_array_equal(sight_lib.in_sight(s, a, b, end_slack=0.5), [True, False])
+    np.testing.assert_array_equal(sight_lib.in_sight(s, a, b, end_slack=0.4), [False, False])
+    np.testing.assert_array_equal(sight_lib.goal_in_sight(s, a, b), [True, False])
+
+
+def test_a_goal_beyond_the_support_joins_the_graph_with_goal_slack():
+    occupied, origin = sight_lib.grid(l_shaped_rows(), cell=0.5)
+    points = np.array([[1.5, 0.5], [3.5, 0.5], [3.5, 2.5]], np.float32)  # A, the corner C, B
+    goal = np.array([[3.5, 4.3]], np.float32)  # past the right corridor's end (y < 4.0), 1.8 from B
+    for slack, expect in ((0.0, None), (0.5, [58.0, 38.0, 18.0])):  # A -> C -> B -> goal
+        s = sight_lib.make(occupied, origin, 0.5, IDENTITY, goal_slack=slack)
+        seen = waypoint_graph.graph_distances(PM, None, points, edge=30.0, sight=s)
+        to_goal = waypoint_graph.distance_to_goals(PM, None, points, seen, goal, edge=30.0, sight=s)
+        if expect is None:
+            assert (to_goal >= choice.NO_ROUTE).all()  # no last hop: the router falls back to the critic's estimate
+        else:
+            np.testing.assert_allclose(to_goal[0], expect, rtol=1e-3)
+        # From B the goal is 18 steps away, within reach: in sight only with the slack.
+        routing = Routing(points, sight=s)
+        target, *_ = choice.choose(PM, None, jnp.asarray(points[2:]), jnp.asarray(goal), routing, 45.0, 0.0)
+        np.testing.assert_allclose(target[0], goal[0] if expect else points[2])
+
+
 def test_the_run_files_grid_is_the_datas_and_is_kept(tiny_run, data_dir):
     from mcplanner.data import files
 

@@ -31,18 +31,17 @@ def pairwise_steps(pm, critic_params, a, b, chunk=128, knots=None):
     return np.concatenate(rows)[: len(a)]
 
 
-def out_of_sight(steps, a, b, edge, sight, chunk=65536):
+def out_of_sight(steps, a, b, edge, sight, chunk=65536, to_goal=False):
     """`steps` [n, m] with the pairs within `edge` whose segment a_i -> b_j (normalized) leaves the data's
-    support (routing/sight.py) set to inf; unchanged without `sight`. Only the short pairs are checked."""
+    support (routing/sight.py) set to inf; unchanged without `sight`. Only the short pairs are checked; with
+    `to_goal`, b's rows are goals (sight.goal_in_sight)."""
     if sight is None:
         return steps
+    check = sight_lib.goal_in_sight if to_goal else sight_lib.in_sight
     i, j = np.nonzero(steps <= edge)
     a, b = np.asarray(a, np.float32), np.asarray(b, np.float32)
     seen = np.concatenate(
-        [
-            np.asarray(sight_lib.in_sight(sight, a[i[k : k + chunk]], b[j[k : k + chunk]]))
-            for k in range(0, len(i), chunk)
-        ]
+        [np.asarray(check(sight, a[i[k : k + chunk]], b[j[k : k + chunk]])) for k in range(0, len(i), chunk)]
         or [np.zeros(0, bool)]
     )
     steps = steps.copy()
@@ -65,9 +64,9 @@ def distance_to_goals(pm, critic_params, waypoints, paths, goals, edge, chunk=8,
     """[E, W] steps from every waypoint to each goal: the graph's path to a waypoint within `edge` steps of the
     goal, then that last hop. A waypoint with no such path ranks behind every connected one, by the critic's
     direct estimate (NO_ROUTE steps more). Given `sight`, the last hop must be in sight through the data's
-    support."""
+    support (its last sight.goal_slack units excepted)."""
     direct = pairwise_steps(pm, critic_params, waypoints, goals, knots=knots)  # [W, E]
-    hop = out_of_sight(direct, waypoints, goals, edge, sight)
+    hop = out_of_sight(direct, waypoints, goals, edge, sight, to_goal=True)
     last = np.where(hop <= edge, hop, np.inf).T  # [E, W]
     out = np.empty_like(last)
     for i in range(0, len(last), chunk):  # min-plus product paths (x) last, a few goals at a time

@@ -9,6 +9,12 @@ routing.line_of_sight, routing/target.choose only hands the coarse level a targe
 is routed through a waypoint, the best in sight (by the graph's distance to the goal) among the
 SIGHT_CANDIDATES best reachable ones; the waypoint graph's edges, its last hops to the goals and the state's first
 hops into it must be in sight too (routing/graph.py).
+
+An evaluation goal carries the env's start/goal noise and can lie up to about a cell beyond every state the data
+visited (on giant-navigate 16% of the protocol's goals do, up to 1 position unit out): no segment ends in sight of
+it, no last hop joins it to the graph, and the router falls back to the critic's direct estimate. With
+routing.goal_slack > 0 a segment that ends at the goal is checked only farther than goal_slack from it (walls are
+a whole maze cell, 4 units, thick: a segment through one still leaves the support farther out).
 """
 
 import flax
@@ -27,6 +33,7 @@ class Sight:
     cell: jnp.ndarray  # [] cell size
     xy_mean: jnp.ndarray  # [2] the normalizer's, to map normalized states to raw xy
     xy_std: jnp.ndarray  # [2]
+    goal_slack: jnp.ndarray = 0.0  # [] position units round a goal that `goal_in_sight` does not check
 
 
 def grid(xy, cell=CELL):
@@ -42,19 +49,21 @@ def grid(xy, cell=CELL):
     return occupied, origin.astype(np.float32)
 
 
-def make(occupied, origin, cell, normalizer):
+def make(occupied, origin, cell, normalizer, goal_slack=0.0):
     return Sight(
         jnp.asarray(occupied, bool),
         jnp.asarray(origin, jnp.float32),
         jnp.float32(cell),
         jnp.asarray(normalizer.obs_mean[:2], jnp.float32),
         jnp.asarray(normalizer.obs_std[:2], jnp.float32),
+        jnp.float32(goal_slack),
     )
 
 
-def in_sight(sight, a, b):
+def in_sight(sight, a, b, end_slack=0.0):
     """a [..., obs], b [..., obs] (normalized, broadcastable) -> [...] bool: the segment a -> b stays in visited
-    cells (the start itself is not checked: an agent pressed against a wall may stand where the data did not)."""
+    cells (the start itself is not checked: an agent pressed against a wall may stand where the data did not; nor
+    are its points within `end_slack` position units of b)."""
     pa = a[..., :2] * sight.xy_std + sight.xy_mean
     pb = b[..., :2] * sight.xy_std + sight.xy_mean
     t = jnp.asarray(np.arange(1, POINTS + 1) / POINTS, jnp.float32)
@@ -63,4 +72,10 @@ def in_sight(sight, a, b):
     size = jnp.asarray(sight.occupied.shape, jnp.int32)
     inside = jnp.all((idx >= 0) & (idx < size), axis=-1)
     idx = jnp.clip(idx, 0, size - 1)
-    return jnp.all(inside & sight.occupied[idx[..., 0], idx[..., 1]], axis=-1)
+    near_end = jnp.linalg.norm(pts - pb[..., None, :], axis=-1) <= end_slack
+    return jnp.all((inside & sight.occupied[idx[..., 0], idx[..., 1]]) | near_end, axis=-1)
+
+
+def goal_in_sight(sight, a, goal):
+    """in_sight for a segment that ends at an evaluation goal: its last `sight.goal_slack` units are not checked."""
+    return in_sight(sight, a, goal, sight.goal_slack)

@@ -102,7 +102,7 @@ def choose(pm, critic_params, obs, goal, routing, reach, edge, to_goal=None, hop
         seen = sight_lib.in_sight(sight, obs[:, None], waypoints[cand]) & jnp.isfinite(neg)
         has = seen.any(axis=1)
         pick = jnp.where(has, cand[jnp.arange(b), jnp.argmax(seen, axis=1)], pick)
-        far = far | (has & ~sight_lib.in_sight(sight, obs, goal))
+        far = far | (has & ~sight_lib.goal_in_sight(sight, obs, goal))
     target = jnp.where(far[:, None], waypoints[pick], goal)
     distance = jnp.where(far, d_sw[jnp.arange(b), pick], d_goal)
     return Choice(target, distance, d_goal)
