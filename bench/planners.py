@@ -37,7 +37,7 @@ the routed planner's success on a maze (PointMaze: as_published, routed, model_o
     routed_goal_slack, model_out_goal_slack, routed_inverse_ahead8_goal_slack
                   routed, model_out and routed_inverse_ahead8 with routing.goal_slack 1.5: a goal beyond the data's
                   support (OGBench's goal noise) joins the waypoint graph (routing/sight.py; 1.5 covers the widest
-                  gap measured on giant-navigate, 1.03 units)
+                  gap on giant-navigate's evaluation seed 0, 0.96 units)
 
 --planning NAME takes the planner and routing of a named config (with its presets for the run's dataset) for the
 rows that use the run's own. With --out, each finished planner is written at once and a killed run resumes: the

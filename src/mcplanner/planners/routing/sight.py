@@ -10,8 +10,8 @@ is routed through a waypoint, the best in sight (by the graph's distance to the 
 SIGHT_CANDIDATES best reachable ones; the waypoint graph's edges, its last hops to the goals and the state's first
 hops into it must be in sight too (routing/graph.py).
 
-An evaluation goal carries the env's start/goal noise and can lie up to about a cell beyond every state the data
-visited (on giant-navigate 16% of the protocol's goals do, up to 1 position unit out): no segment ends in sight of
+An evaluation goal carries the env's start/goal noise and can lie in a bin no training state visited (on
+giant-navigate 16-20% of the protocol's goals do, up to about 1 position unit out): no segment ends in sight of
 it, no last hop joins it to the graph, and the router falls back to the critic's direct estimate. With
 routing.goal_slack > 0 a segment that ends at the goal is checked only farther than goal_slack from it (walls are
 a whole maze cell, 4 units, thick: a segment through one still leaves the support farther out).
