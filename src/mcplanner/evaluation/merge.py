@@ -52,6 +52,8 @@ def merge_results(paths, out_dir, command):
     for r in results:  # evaluations written before baselines existed are MCPlanner's
         if isinstance(r.get('planner'), dict):
             r['planner'] = {'method': 'mcplanner', **r['planner']}
+            if isinstance(r['planner'].get('routing'), dict):  # written before routing.goal_slack: it was off
+                r['planner']['routing'] = {'goal_slack': 0.0, **r['planner']['routing']}
     for key in SAME:
         values = [json.dumps(r.get(key), sort_keys=True) for r in results]
         odd = next((i for i, v in enumerate(values) if v != values[0]), None)
