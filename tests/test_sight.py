@@ -101,6 +101,8 @@ def test_goal_slack_leaves_out_only_the_segments_last_units():
     np.testing.assert_array_equal(sight_lib.in_sight(s, a, b, end_slack=0.5), [True, False])
     np.testing.assert_array_equal(sight_lib.in_sight(s, a, b, end_slack=0.4), [False, False])
     np.testing.assert_array_equal(sight_lib.goal_in_sight(s, a, b), [True, False])
+    # Without slack every point is checked, the end itself too: only (2.0, 1.01) of this segment leaves the support.
+    np.testing.assert_array_equal(sight_lib.in_sight(s, a[:1], jnp.array([[2.0, 1.01]])), [False])
 
 
 def test_a_goal_beyond_the_support_joins_the_graph_with_goal_slack():

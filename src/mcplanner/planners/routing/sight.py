@@ -72,7 +72,7 @@ def in_sight(sight, a, b, end_slack=0.0):
     size = jnp.asarray(sight.occupied.shape, jnp.int32)
     inside = jnp.all((idx >= 0) & (idx < size), axis=-1)
     idx = jnp.clip(idx, 0, size - 1)
-    near_end = jnp.linalg.norm(pts - pb[..., None, :], axis=-1) <= end_slack
+    near_end = jnp.linalg.norm(pts - pb[..., None, :], axis=-1) < end_slack  # strict: 0 leaves every point checked
     return jnp.all((inside & sight.occupied[idx[..., 0], idx[..., 1]]) | near_end, axis=-1)
 
 
