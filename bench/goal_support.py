@@ -19,7 +19,7 @@ from mcplanner import hardware
 from mcplanner.data import files
 from mcplanner.data.registry import has_maze
 from mcplanner.errors import UserError
-from mcplanner.evaluation.protocol import make_eval_env, protocol_resets
+from mcplanner.evaluation.protocol import make_eval_env, protocol_resets, seed_env_noise
 from mcplanner.planners.routing import sight
 from mcplanner.storage import write_json
 
@@ -30,11 +30,8 @@ def support_gaps(occupied, origin, cell, xy):
     """xy [n, 2] -> (outside [n] bool: its bin unvisited, gap [n]: distance to the nearest visited bin's centre,
     0 where inside)."""
     xy = np.asarray(xy, np.float64)
-    idx = np.floor((xy - origin) / cell).astype(np.int64)
-    size = np.asarray(occupied.shape)
-    within = np.all((idx >= 0) & (idx < size), axis=1)
-    idx = np.clip(idx, 0, size - 1)
-    outside = ~(within & occupied[idx[:, 0], idx[:, 1]])
+    raw = sight.Sight(occupied, np.float32(origin), np.float32(cell), np.zeros(2, np.float32), np.ones(2, np.float32))
+    outside = ~np.asarray(sight.in_sight(raw, xy, xy))  # a segment of zero length: the planner's test of one point
     centres = origin + (np.argwhere(occupied) + 0.5) * cell
     gap = np.linalg.norm(xy[:, None, :] - centres[None, :, :], axis=-1).min(axis=1)
     return outside, np.where(outside, gap, 0.0)
@@ -42,9 +39,9 @@ def support_gaps(occupied, origin, cell, xy):
 
 def protocol_goals(dataset, episodes, seed):
     """(goal xy [E, 2], task [E]) of the protocol's episodes in the evaluation's order: numpy's RNG seeded as
-    evaluation/protocol.run_planned_episodes seeds it (the maze env draws its noise from it; one wave)."""
+    the evaluation seeds it (protocol.seed_env_noise; a maze's episodes are one wave)."""
     env = make_eval_env(dataset)
-    np.random.seed(seed)
+    seed_env_noise(seed)
     goals, tasks = [], []
     for kw, task in protocol_resets(TASKS, episodes, seed):
         _, info = env.reset(**kw)

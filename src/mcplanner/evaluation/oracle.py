@@ -13,7 +13,7 @@ from tqdm import tqdm
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.data.registry import get_spec
 from mcplanner.errors import UserError
-from mcplanner.evaluation.protocol import percent, protocol_episodes
+from mcplanner.evaluation.protocol import percent, protocol_episodes, seed_env_noise
 
 
 def oracle_action(geometry, xy, goal_xy, noise, rng):
@@ -29,7 +29,7 @@ def evaluate_oracle(dataset, tasks, episodes_per_task, seed, noise, show_progres
         raise UserError(f'the oracle rows steer a point by its xy velocity; {dataset} is no PointMaze dataset')
     t0 = time.time()
     envs, resets, task_of = protocol_episodes(dataset, tasks, episodes_per_task, seed)
-    np.random.seed(seed)  # the maze env draws its start/goal noise from numpy's RNG, as in the protocol
+    seed_env_noise(seed)  # the protocol's start/goal noise
     for env, kw in zip(envs, resets, strict=True):
         env.reset(**kw)
     geometry = MazeGeometry.from_env(envs[0])

@@ -43,6 +43,12 @@ def make_eval_env(dataset, **make_kwargs):
     return gymnasium.make(spec.env_name, **make_kwargs)
 
 
+def seed_env_noise(seed, wave=0):
+    """Seed numpy's global RNG for a wave of the protocol's episodes: the maze env draws its start/goal noise from
+    it, not from the reset seed."""
+    np.random.seed(seed if wave == 0 else [seed, wave])
+
+
 def run_planned_episodes(
     planner,
     trained,
@@ -59,7 +65,7 @@ def run_planned_episodes(
     """`planner` in closed loop on `envs` (reset with `resets`); closes the envs and returns the EpisodeLog.
     `store` (progress.EpisodeStore, or a wave's view of one): its episodes are not run again, and each episode
     that ends is added. `wave` > 0 draws the numpy and planner randomness of that wave (wave 0: the seed's own)."""
-    np.random.seed(seed if wave == 0 else [seed, wave])  # the maze env draws its start/goal noise from numpy's RNG
+    seed_env_noise(seed, wave)
     key = jax.random.PRNGKey(seed)
     key = key if wave == 0 else jax.random.fold_in(key, wave)
     log = run_episodes(
