@@ -3,6 +3,7 @@
 import json
 import os
 import sys
+import types
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ from mcplanner.errors import UserError
 from mcplanner.evaluation.oracle import evaluate_oracle, oracle_action
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'bench'))
-from oracle_rows import planner_lengths  # noqa: E402
+from oracle_rows import kept, planner_lengths  # noqa: E402
 
 
 def test_oracle_action_is_the_unit_vector_to_the_subgoal_plus_clipped_noise():
@@ -34,9 +35,40 @@ def test_oracle_reaches_medium_goals_and_is_seeded():
     assert (a['mean_length'], a['per_task_success']) == (b['mean_length'], b['per_task_success'])
 
 
-def test_oracle_refuses_a_non_pointmaze_dataset():
-    with pytest.raises(UserError, match='no PointMaze'):
-        evaluate_oracle('antmaze-medium-navigate-v0', (1,), 1, 0, 0.2)
+def test_oracle_refuses_a_dataset_without_a_maze():
+    with pytest.raises(UserError, match='no PointMaze or AntMaze'):
+        evaluate_oracle('cube-single-play-v0', (1,), 1, 0, 0.0)
+
+
+def test_the_ant_rule_is_the_experts_torque_toward_the_oracle_subgoal(untrained_ant_expert):
+    """AntMaze's rule: the expert's deterministic torques for (obs, the unit vector to the oracle subgoal), plus
+    the noise, clipped; the episodes are the protocol's and seeded."""
+    import gymnasium
+    import ogbench.locomaze  # noqa: F401
+
+    from mcplanner.data.registry import get_spec
+    from mcplanner.evaluation.oracle import _rule, expert_actions
+
+    env = gymnasium.make('antmaze-medium-v0')
+    ob, _ = env.reset(seed=0)
+    geometry = MazeGeometry.from_env(env)
+    expert, step = expert_actions(untrained_ant_expert)
+    u = env.unwrapped
+    direction = geometry.oracle_direction(u.get_xy(), u.cur_goal_xy).astype(np.float32)
+    clean = np.asarray(expert(ob[None].astype(np.float32), direction[None]))
+    spec = get_spec('antmaze-medium-navigate-v0')
+    obs = ob[None].astype(np.float32)
+    quiet = _rule(spec, geometry, 0.0, np.random.default_rng(0), expert)([env], np.array([0]), obs)
+    np.testing.assert_allclose(quiet, clean, atol=1e-6)
+    noisy = _rule(spec, geometry, 0.2, np.random.default_rng(0), expert)([env], np.array([0]), obs)
+    draw = np.random.default_rng(0).normal(0.0, 0.2, clean.shape)
+    np.testing.assert_allclose(noisy, np.clip(clean + draw, -1.0, 1.0), atol=1e-6)
+    env.close()
+    assert step == 32
+    a = evaluate_oracle('antmaze-medium-navigate-v0', (1,), 1, 0, 0.2, False, expert_dir=untrained_ant_expert)
+    b = evaluate_oracle('antmaze-medium-navigate-v0', (1,), 1, 0, 0.2, False, expert_dir=untrained_ant_expert)
+    assert a['expert'] == {'dir': untrained_ant_expert, 'step': 32} and a['episodes'] == 1
+    assert 1 <= a['mean_length'] <= 1000 and a['mean_length'] == b['mean_length']
 
 
 def test_planner_lengths_only_reads_the_same_episodes(tmp_path):
@@ -46,3 +78,15 @@ def test_planner_lengths_only_reads_the_same_episodes(tmp_path):
     assert planner_lengths(str(path), 1, 50, 200.0)['model_out']['length_over_data'] == 0.75
     assert planner_lengths(str(path), 0, 50, 200.0) == {}
     assert planner_lengths(str(tmp_path / 'absent.json'), 1, 50, 200.0) == {}
+
+
+def test_a_mazes_oracle_rows_are_shared_and_an_ant_row_only_with_its_expert():
+    point = {'oracle': {'mean_length': 1.0}}
+    ant = {'oracle': {'mean_length': 2.0, 'expert': {'dir': 'runs/experts/ant', 'step': 400000}}}
+    rows = {'pointmaze-giant-navigate-v0': {'oracles': point}, 'antmaze-giant-navigate-v0': {'oracles': ant}}
+    out = {'datasets': rows}
+    args = types.SimpleNamespace(expert='runs/experts/ant')
+    assert kept(out, 'pointmaze-giant-stitch-v0', args) is point  # the same maze: the same episodes
+    assert kept(out, 'antmaze-giant-stitch-v0', args) is ant
+    assert kept(out, 'antmaze-giant-stitch-v0', types.SimpleNamespace(expert='runs/experts/other')) is None
+    assert kept(out, 'pointmaze-medium-navigate-v0', args) is None

@@ -1,17 +1,20 @@
-"""The data's own motion on the evaluation episodes: OGBench's PointMaze oracle (the unit vector toward the BFS
-subgoal cell, the rule the datasets were collected with) run on the protocol's episodes, with the dataset's
-action noise (how the data moves) or without it (the rule alone).
+"""The data's own motion on the evaluation episodes: the rule a maze dataset was collected with, run on the
+protocol's episodes, with the dataset's action noise (how the data moves) or without it (the rule alone).
+PointMaze's rule is OGBench's oracle (the unit vector toward the BFS subgoal cell); AntMaze's is the ant expert
+steered by that unit vector (data/collect.py's rule, the expert's deterministic torques), so its rows say how
+many of the protocol's goals the data's ant reaches within the time limit.
 
 This is the yardstick for the model's actions: a model that imitates the data at best moves as the noisy
 oracle does, while the routed straight line (controller 'line') also cuts corners through the line of sight."""
 
+import os
 import time
 
 import numpy as np
 from tqdm import tqdm
 
 from mcplanner.data.maze_geometry import MazeGeometry
-from mcplanner.data.registry import get_spec
+from mcplanner.data.registry import EXPERT_FAMILIES, get_spec
 from mcplanner.errors import UserError
 from mcplanner.evaluation.protocol import percent, protocol_episodes, seed_env_noise
 
@@ -22,25 +25,54 @@ def oracle_action(geometry, xy, goal_xy, noise, rng):
     return np.clip(direction + rng.normal(0.0, noise, direction.shape), -1.0, 1.0).astype(np.float32)
 
 
-def evaluate_oracle(dataset, tasks, episodes_per_task, seed, noise, show_progress=True):
-    """Per-task success (%) and mean episode of the oracle with action noise `noise` on OGBench's protocol
-    episodes of `dataset` (the same resets, in the same order, as evaluation/protocol.evaluate)."""
-    if get_spec(dataset).family != 'pointmaze':
-        raise UserError(f'the oracle rows steer a point by its xy velocity; {dataset} is no PointMaze dataset')
+def expert_actions(expert_dir):
+    """(actions(obs [n, 29], unit directions [n, 2]) -> [n, 8], the expert's step): the ant expert's latest
+    checkpoint under `expert_dir`, steered as data/collect.py steers it."""
+    from mcplanner.expert.envs import maze_policy
+    from mcplanner.expert.train import load_expert
+
+    sac, actor, record = load_expert(expert_dir)
+    return maze_policy(sac, actor), record['step']
+
+
+def _rule(spec, geometry, noise, rng, expert):
+    """actions(envs, active indices, observations) -> [n, act]: the collection rule for the active envs."""
+    if spec.family == 'pointmaze':  # one env at a time: the rng's draws in the env order of the committed rows
+        return lambda envs, idx, obs: np.stack(
+            [oracle_action(geometry, e.get_xy(), e.cur_goal_xy, noise, rng) for e in (envs[i].unwrapped for i in idx)]
+        )
+
+    def ant(envs, idx, obs):
+        u = [envs[i].unwrapped for i in idx]
+        directions = np.stack([geometry.oracle_direction(e.get_xy(), e.cur_goal_xy) for e in u]).astype(np.float32)
+        clean = np.asarray(expert(obs[idx], directions), np.float64)
+        return np.clip(clean + rng.normal(0.0, noise, clean.shape), -1.0, 1.0).astype(np.float32)
+
+    return ant
+
+
+def evaluate_oracle(dataset, tasks, episodes_per_task, seed, noise, show_progress=True, expert_dir=None):
+    """Per-task success (%) and mean episode of the collection rule with action noise `noise` on OGBench's
+    protocol episodes of `dataset` (the same resets, in the same order, as evaluation/protocol.evaluate).
+    AntMaze steers the ant expert under `expert_dir` (default runs/experts/ant), named in the result."""
+    spec = get_spec(dataset)
+    if spec.family not in ('pointmaze', 'antmaze'):
+        raise UserError(f'the oracle rows replay how maze data is collected; {dataset} is no PointMaze or AntMaze')
+    expert, expert_step = None, None
+    if spec.family == 'antmaze':
+        expert_dir = expert_dir or os.path.join('runs', 'experts', EXPERT_FAMILIES[spec.family])
+        expert, expert_step = expert_actions(expert_dir)
     t0 = time.time()
     envs, resets, task_of = protocol_episodes(dataset, tasks, episodes_per_task, seed)
     seed_env_noise(seed)  # the protocol's start/goal noise
-    for env, kw in zip(envs, resets, strict=True):
-        env.reset(**kw)
-    geometry = MazeGeometry.from_env(envs[0])
-    rng = np.random.default_rng([seed, 1])
+    obs = np.stack([env.reset(**kw)[0] for env, kw in zip(envs, resets, strict=True)]).astype(np.float32)
+    rule = _rule(spec, MazeGeometry.from_env(envs[0]), noise, np.random.default_rng([seed, 1]), expert)
     active, success = np.ones(len(envs), bool), np.zeros(len(envs), bool)
     length = np.zeros(len(envs), np.int64)
-    for _ in tqdm(range(get_spec(dataset).eval_max_steps), desc='oracle', unit='step', disable=not show_progress):
-        for i in np.flatnonzero(active):
-            u = envs[i].unwrapped
-            action = oracle_action(geometry, u.get_xy(), u.cur_goal_xy, noise, rng)
-            _, _, terminated, truncated, info = envs[i].step(action)
+    for _ in tqdm(range(spec.eval_max_steps), desc='oracle', unit='step', disable=not show_progress):
+        idx = np.flatnonzero(active)
+        for i, action in zip(idx, rule(envs, idx, obs), strict=True):
+            obs[i], _, terminated, truncated, info = envs[i].step(action)
             length[i] += 1
             if terminated or truncated:
                 active[i], success[i] = False, bool(info['success'])
@@ -49,7 +81,7 @@ def evaluate_oracle(dataset, tasks, episodes_per_task, seed, noise, show_progres
     for env in envs:
         env.close()
     per_task = {f'task{t}': percent(100.0 * success[task_of == t].mean()) for t in tasks}
-    return {
+    out = {
         'per_task_success': per_task,
         'overall_success': percent(np.mean(list(per_task.values()))),
         'mean_length': float(length.mean()),
@@ -57,3 +89,6 @@ def evaluate_oracle(dataset, tasks, episodes_per_task, seed, noise, show_progres
         'episodes': len(resets),
         'eval_minutes': (time.time() - t0) / 60,
     }
+    if expert is not None:
+        out['expert'] = {'dir': expert_dir, 'step': expert_step}
+    return out
