@@ -20,6 +20,7 @@ import os
 import sys
 
 from mcplanner import hardware
+from mcplanner.data.make import DEFAULT_EXPERT_DIRS
 from mcplanner.data.registry import get_spec
 from mcplanner.errors import UserError
 from mcplanner.evaluation.oracle import evaluate_oracle
@@ -139,7 +140,7 @@ def main(argv=None):
     p.add_argument('--planners-dir', default='docs/results', help='where planners_<dataset>.json are read')
     p.add_argument('--out', required=True)
     p.add_argument('--plot', default=None, help='PNG of the mean episodes (grouped bars per maze)')
-    p.add_argument('--expert', default='runs/experts/ant', help='the ant expert the AntMaze rows steer')
+    p.add_argument('--expert', default=DEFAULT_EXPERT_DIRS['ant'], help='the ant expert the AntMaze rows steer')
     p.add_argument('--no-progress', action='store_true')
     args = p.parse_args(argv)
     for name in args.datasets:

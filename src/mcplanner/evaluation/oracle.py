@@ -7,12 +7,12 @@ many of the protocol's goals the data's ant reaches within the time limit.
 This is the yardstick for the model's actions: a model that imitates the data at best moves as the noisy
 oracle does, while the routed straight line (controller 'line') also cuts corners through the line of sight."""
 
-import os
 import time
 
 import numpy as np
 from tqdm import tqdm
 
+from mcplanner.data.make import DEFAULT_EXPERT_DIRS
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.data.registry import EXPERT_FAMILIES, get_spec
 from mcplanner.errors import UserError
@@ -60,7 +60,7 @@ def evaluate_oracle(dataset, tasks, episodes_per_task, seed, noise, show_progres
         raise UserError(f'the oracle rows replay how maze data is collected; {dataset} is no PointMaze or AntMaze')
     expert, expert_step = None, None
     if spec.family == 'antmaze':
-        expert_dir = expert_dir or os.path.join('runs', 'experts', EXPERT_FAMILIES[spec.family])
+        expert_dir = expert_dir or DEFAULT_EXPERT_DIRS[EXPERT_FAMILIES[spec.family]]
         expert, expert_step = expert_actions(expert_dir)
     t0 = time.time()
     envs, resets, task_of = protocol_episodes(dataset, tasks, episodes_per_task, seed)
