@@ -47,24 +47,26 @@ def test_the_ant_rule_is_the_experts_torque_toward_the_oracle_subgoal(untrained_
     import ogbench.locomaze  # noqa: F401
 
     from mcplanner.data.registry import get_spec
-    from mcplanner.evaluation.oracle import _rule, expert_actions
+    from mcplanner.evaluation.expert import maze_action_fn
+    from mcplanner.evaluation.oracle import _rule
+    from mcplanner.expert.envs import maze_policy
+    from mcplanner.expert.train import load_expert
 
     env = gymnasium.make('antmaze-medium-v0')
     ob, _ = env.reset(seed=0)
     geometry = MazeGeometry.from_env(env)
-    expert, step = expert_actions(untrained_ant_expert)
+    sac, actor, record = load_expert(untrained_ant_expert)
     u = env.unwrapped
     direction = geometry.oracle_direction(u.get_xy(), u.cur_goal_xy).astype(np.float32)
-    clean = np.asarray(expert(ob[None].astype(np.float32), direction[None]))
-    spec = get_spec('antmaze-medium-navigate-v0')
-    obs = ob[None].astype(np.float32)
-    quiet = _rule(spec, geometry, 0.0, np.random.default_rng(0), expert)([env], np.array([0]), obs)
+    clean = np.asarray(maze_policy(sac, actor)(ob[None].astype(np.float32), direction[None]))
+    spec, steer, obs = get_spec('antmaze-medium-navigate-v0'), maze_action_fn(sac, actor, geometry), ob[None]
+    quiet = _rule(spec, geometry, 0.0, np.random.default_rng(0), steer)([env], np.array([0]), obs)
     np.testing.assert_allclose(quiet, clean, atol=1e-6)
-    noisy = _rule(spec, geometry, 0.2, np.random.default_rng(0), expert)([env], np.array([0]), obs)
+    noisy = _rule(spec, geometry, 0.2, np.random.default_rng(0), steer)([env], np.array([0]), obs)
     draw = np.random.default_rng(0).normal(0.0, 0.2, clean.shape)
     np.testing.assert_allclose(noisy, np.clip(clean + draw, -1.0, 1.0), atol=1e-6)
     env.close()
-    assert step == 32
+    assert record['step'] == 32
     a = evaluate_oracle('antmaze-medium-navigate-v0', (1,), 1, 0, 0.2, False, expert_dir=untrained_ant_expert)
     b = evaluate_oracle('antmaze-medium-navigate-v0', (1,), 1, 0, 0.2, False, expert_dir=untrained_ant_expert)
     assert a['expert'] == {'dir': untrained_ant_expert, 'step': 32} and a['episodes'] == 1

@@ -16,7 +16,9 @@ from mcplanner.data.make import DEFAULT_EXPERT_DIRS
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.data.registry import EXPERT_FAMILIES, get_spec
 from mcplanner.errors import UserError
+from mcplanner.evaluation.expert import maze_action_fn
 from mcplanner.evaluation.protocol import percent, protocol_episodes, seed_env_noise
+from mcplanner.expert.train import load_expert
 
 
 def oracle_action(geometry, xy, goal_xy, noise, rng):
@@ -25,27 +27,17 @@ def oracle_action(geometry, xy, goal_xy, noise, rng):
     return np.clip(direction + rng.normal(0.0, noise, direction.shape), -1.0, 1.0).astype(np.float32)
 
 
-def expert_actions(expert_dir):
-    """(actions(obs [n, 29], unit directions [n, 2]) -> [n, 8], the expert's step): the ant expert's latest
-    checkpoint under `expert_dir`, steered as data/collect.py steers it."""
-    from mcplanner.expert.envs import maze_policy
-    from mcplanner.expert.train import load_expert
-
-    sac, actor, record = load_expert(expert_dir)
-    return maze_policy(sac, actor), record['step']
-
-
-def _rule(spec, geometry, noise, rng, expert):
-    """actions(envs, active indices, observations) -> [n, act]: the collection rule for the active envs."""
+def _rule(spec, geometry, noise, rng, steer):
+    """actions(envs, active indices, observations) -> [n, act]: the collection rule for the active envs; `steer`
+    (AntMaze): evaluation/expert.maze_action_fn, the expert's torques toward each env's oracle subgoal."""
     if spec.family == 'pointmaze':  # one env at a time: the rng's draws in the env order of the committed rows
         return lambda envs, idx, obs: np.stack(
             [oracle_action(geometry, e.get_xy(), e.cur_goal_xy, noise, rng) for e in (envs[i].unwrapped for i in idx)]
         )
 
     def ant(envs, idx, obs):
-        u = [envs[i].unwrapped for i in idx]
-        directions = np.stack([geometry.oracle_direction(e.get_xy(), e.cur_goal_xy) for e in u]).astype(np.float32)
-        clean = np.asarray(expert(obs[idx], directions), np.float64)
+        goals = np.stack([envs[i].unwrapped.cur_goal_xy for i in idx])
+        clean = np.asarray(steer(obs[idx], goals), np.float64)
         return np.clip(clean + rng.normal(0.0, noise, clean.shape), -1.0, 1.0).astype(np.float32)
 
     return ant
@@ -58,15 +50,17 @@ def evaluate_oracle(dataset, tasks, episodes_per_task, seed, noise, show_progres
     spec = get_spec(dataset)
     if spec.family not in ('pointmaze', 'antmaze'):
         raise UserError(f'the oracle rows replay how maze data is collected; {dataset} is no PointMaze or AntMaze')
-    expert, expert_step = None, None
+    expert = None
     if spec.family == 'antmaze':
         expert_dir = expert_dir or DEFAULT_EXPERT_DIRS[EXPERT_FAMILIES[spec.family]]
-        expert, expert_step = expert_actions(expert_dir)
+        expert = load_expert(expert_dir)  # (sac, actor params, record)
     t0 = time.time()
     envs, resets, task_of = protocol_episodes(dataset, tasks, episodes_per_task, seed)
     seed_env_noise(seed)  # the protocol's start/goal noise
-    obs = np.stack([env.reset(**kw)[0] for env, kw in zip(envs, resets, strict=True)]).astype(np.float32)
-    rule = _rule(spec, MazeGeometry.from_env(envs[0]), noise, np.random.default_rng([seed, 1]), expert)
+    obs = np.stack([env.reset(**kw)[0] for env, kw in zip(envs, resets, strict=True)])
+    geometry = MazeGeometry.from_env(envs[0])
+    steer = None if expert is None else maze_action_fn(expert[0], expert[1], geometry)
+    rule = _rule(spec, geometry, noise, np.random.default_rng([seed, 1]), steer)
     active, success = np.ones(len(envs), bool), np.zeros(len(envs), bool)
     length = np.zeros(len(envs), np.int64)
     for _ in tqdm(range(spec.eval_max_steps), desc='oracle', unit='step', disable=not show_progress):
@@ -90,5 +84,5 @@ def evaluate_oracle(dataset, tasks, episodes_per_task, seed, noise, show_progres
         'eval_minutes': (time.time() - t0) / 60,
     }
     if expert is not None:
-        out['expert'] = {'dir': expert_dir, 'step': expert_step}
+        out['expert'] = {'dir': expert_dir, 'step': expert[2]['step']}
     return out
