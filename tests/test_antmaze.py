@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from mcplanner.cli.main import main
-from mcplanner.evaluation.protocol import make_eval_env
+from mcplanner.env_reset import seeded_reset
+from mcplanner.evaluation.protocol import make_eval_env, protocol_resets
 from mcplanner.planners import closed_loop
 from mcplanner.planners.decision import decide
 from mcplanner.planners.planner import make_planner
@@ -25,7 +26,7 @@ class Recording:
     """An env whose step records the action it was given."""
 
     def __init__(self, env):
-        self.env, self.actions = env, []
+        self.env, self.actions, self.action_space = env, [], env.action_space
 
     def reset(self, **kw):
         return self.env.reset(**kw)
@@ -33,6 +34,28 @@ class Recording:
     def step(self, action):
         self.actions.append(np.array(action))
         return self.env.step(action)
+
+
+def test_a_seeded_reset_repeats_the_ants_goal_observation():
+    # The maze's reset settles the ant at the goal with random actions from its action space: seeded from the
+    # reset seed, a second run gets the same goal joints and velocities; another seed gives other ones.
+    kw = protocol_resets((5,), 1, 0)[0][0]
+
+    def goal(space_seed=None):
+        env = make_eval_env(DATASET)
+        np.random.seed(0)  # the goal's xy noise (protocol.seed_env_noise)
+        if space_seed is None:
+            g = seeded_reset(env, **kw)[1]['goal']
+        else:
+            env.action_space.seed(space_seed)
+            g = env.reset(**kw)[1]['goal']
+        env.close()
+        return g
+
+    first, second, other = goal(), goal(), goal(space_seed=kw['seed'] + 1)
+    np.testing.assert_array_equal(first, second)
+    np.testing.assert_array_equal(other[:2], first[:2])
+    assert not np.array_equal(other[2:], first[2:])
 
 
 def test_ant_plans_have_the_ants_state_and_action_dims(ant_run):

@@ -5,6 +5,7 @@ import functools
 import json
 import os
 
+import gymnasium
 import jax
 import numpy as np
 import pytest
@@ -22,6 +23,8 @@ from mcplanner.training.components import load_trained
 
 class ScriptedEnv:
     """Reports success when the step count reaches `succeed_at` (terminating), else truncates at `limit`."""
+
+    action_space = gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float32)
 
     def __init__(self, succeed_at, limit):
         self.succeed_at, self.limit, self.t = succeed_at, limit, 0

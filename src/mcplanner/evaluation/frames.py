@@ -9,6 +9,7 @@ says why."""
 
 import numpy as np
 
+from mcplanner.env_reset import seeded_reset
 from mcplanner.evaluation.protocol import make_eval_env
 
 
@@ -26,7 +27,7 @@ def replay(dataset, reset, actions, count=6, size=200):
     `reset` (its protocol kwargs) that executed `actions` [T, act]."""
     try:
         env = make_eval_env(dataset, render_mode='rgb_array', width=size, height=size)
-        _, info = env.reset(seed=reset['seed'], options={**reset.get('options', {}), 'render_goal': True})
+        _, info = seeded_reset(env, reset['seed'], {**reset.get('options', {}), 'render_goal': True})
     except Exception as e:  # MuJoCo raises FatalError or OpenGL errors that name the backend
         raise RenderUnavailable(
             f'MuJoCo could not render offscreen ({type(e).__name__}: {e}); set MUJOCO_GL to egl or osmesa'

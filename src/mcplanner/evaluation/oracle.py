@@ -15,6 +15,7 @@ from tqdm import tqdm
 from mcplanner.data.make import DEFAULT_EXPERT_DIRS
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.data.registry import EXPERT_FAMILIES, get_spec
+from mcplanner.env_reset import seeded_reset
 from mcplanner.errors import UserError
 from mcplanner.evaluation.expert import maze_action_fn
 from mcplanner.evaluation.protocol import percent, protocol_episodes, seed_env_noise
@@ -57,7 +58,7 @@ def evaluate_oracle(dataset, tasks, episodes_per_task, seed, noise, show_progres
     t0 = time.time()
     envs, resets, task_of = protocol_episodes(dataset, tasks, episodes_per_task, seed)
     seed_env_noise(seed)  # the protocol's start/goal noise
-    obs = np.stack([env.reset(**kw)[0] for env, kw in zip(envs, resets, strict=True)])
+    obs = np.stack([seeded_reset(env, **kw)[0] for env, kw in zip(envs, resets, strict=True)])
     geometry = MazeGeometry.from_env(envs[0])
     steer = None if expert is None else maze_action_fn(expert[0], expert[1], geometry)
     rule = _rule(spec, geometry, noise, np.random.default_rng([seed, 1]), steer)

@@ -51,6 +51,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mcplanner import sharding
+from mcplanner.env_reset import seeded_reset
 from mcplanner.planners import routing as routing_lib
 from mcplanner.planners.decision import decide
 
@@ -91,7 +92,7 @@ class _Batch:
     def __init__(self, envs, reset_kwargs, normalizer):
         obs, goals = [], []
         for env, kw in zip(envs, reset_kwargs, strict=True):
-            ob, info = env.reset(**kw)
+            ob, info = seeded_reset(env, **kw)
             obs.append(ob)
             goals.append(info['goal'])
         self.envs, self.norm = envs, normalizer
