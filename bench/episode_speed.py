@@ -7,7 +7,7 @@ A long route fails when the agent is too slow for the time limit, and that has t
 not tell apart: plans that zig-zag (the path is long for the ground it covers) and stalls (the agent pushes
 against a wall). Per episode: success, length, mean speed (units per step), the share of steps slower than
 SLOW, and the net displacement over 8-step blocks as a share of the path length (1: straight). The data's own
-mean speed is printed beside them. With --plot, the paths on the maze.
+mean speed and net / path are printed beside them. With --plot, the paths on the maze.
 """
 
 import sys
@@ -28,21 +28,31 @@ SLOW = 0.05  # units per step; PointMaze's expert moves about 0.2
 BLOCK = 8  # steps per block of the straightness measure (the default replanning interval)
 
 
+def block_sums(xy):
+    """xy [T, 2] -> (net displacement summed over whole BLOCK-step blocks, path length over the same steps)."""
+    step = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    n = (len(xy) - 1) // BLOCK
+    if n == 0:
+        return 0.0, 0.0
+    net = np.linalg.norm(xy[BLOCK : n * BLOCK + 1 : BLOCK] - xy[: (n - 1) * BLOCK + 1 : BLOCK], axis=1).sum()
+    return float(net), float(step[: n * BLOCK].sum())
+
+
 def path_stats(path):
     """[T, obs] executed observations -> (mean speed, share of slow steps, net / path over BLOCK-step blocks)."""
     xy = np.asarray(path)[:, :2]
     step = np.linalg.norm(np.diff(xy, axis=0), axis=1)
-    n = (len(xy) - 1) // BLOCK
-    net = np.linalg.norm(xy[BLOCK : n * BLOCK + 1 : BLOCK] - xy[: (n - 1) * BLOCK + 1 : BLOCK], axis=1).sum()
-    covered = step[: n * BLOCK].sum()
-    return float(step.mean()), float((step < SLOW).mean()), float(net / covered) if covered > 0 else 0.0
+    net, covered = block_sums(xy)
+    return float(step.mean()), float((step < SLOW).mean()), net / covered if covered > 0 else 0.0
 
 
-def data_speed(dataset, dataset_dir=None):
+def data_motion(dataset, dataset_dir=None):
+    """(mean speed, net / path over BLOCK-step blocks) of the dataset's own episodes, the bar for the agent's."""
     train, _ = files.load_pair(dataset, dataset_dir)
     xy, terminals = train['observations'][:, :2], train['terminals']
     step = np.linalg.norm(np.diff(xy, axis=0), axis=1)[terminals[:-1] == 0]
-    return float(step.mean())
+    sums = np.asarray([block_sums(e) for e in np.split(xy, np.flatnonzero(terminals)[:-1] + 1)])
+    return float(step.mean()), float(sums[:, 0].sum() / max(sums[:, 1].sum(), 1e-12))
 
 
 def plot(path, dataset, log):
@@ -87,8 +97,11 @@ def main():
         )
         outcome = 'success' if ok else 'failure'
         print(f'{outcome} in {n} steps: speed {speed:.3f}, slow {slow:.2f}, net/path {straight:.2f}')
-    speed = data_speed(tm.dataset, tm.dataset_dir)  # the folder the run trained from
-    print(f'success {100 * log.success.mean():.0f}% of {args.episodes}; the data moves {speed:.3f} per step')
+    speed, straight = data_motion(tm.dataset, tm.dataset_dir)  # the folder the run trained from
+    print(
+        f'success {100 * log.success.mean():.0f}% of {args.episodes}; the data moves {speed:.3f} per step, '
+        f'net/path {straight:.2f}'
+    )
     if args.plot:
         plot(args.plot, tm.dataset, log)
     if args.out:
@@ -101,6 +114,7 @@ def main():
                 'episodes': rows,
                 'success': float(log.success.mean()),
                 'data_mean_speed': speed,
+                'data_net_per_path': straight,
                 'overrides': args.set,
                 **hardware.provenance(),
             },
