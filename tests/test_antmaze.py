@@ -58,6 +58,20 @@ def test_a_seeded_reset_repeats_the_ants_goal_observation():
     assert not np.array_equal(other[2:], first[2:])
 
 
+def test_mcplanner_plan_gives_the_ant_the_same_goal_at_every_call():
+    from mcplanner.cli.plan_cmd import full_states
+
+    def goal():
+        env = make_eval_env(DATASET)
+        g = full_states(env, np.zeros(2), np.ones(2))[1]
+        env.close()
+        return g
+
+    first, second = goal(), goal()
+    np.testing.assert_array_equal(first, second)
+    np.testing.assert_array_equal(first[:2], np.ones(2))
+
+
 def test_ant_plans_have_the_ants_state_and_action_dims(ant_run):
     trained = load_trained(ant_run[1])
     assert (trained.obs_dim, trained.act_dim) == (29, 8)

@@ -8,6 +8,7 @@ import numpy as np
 from mcplanner.cli.common import add_planner_overrides, planning_from_args
 from mcplanner.data.maze_geometry import MazeGeometry
 from mcplanner.data.registry import has_maze
+from mcplanner.env_reset import seeded_reset
 from mcplanner.errors import UserError
 from mcplanner.evaluation.plots import plot_plan
 from mcplanner.evaluation.protocol import make_eval_env
@@ -69,8 +70,9 @@ def query_xy(args, env):
 
 def full_states(env, start_xy, goal_xy):
     """(start, goal) observations for xy positions: the reset observation and goal of task 1 with their xy
-    replaced (PointMaze: the xy itself; AntMaze: the ant in its reset pose, the goal as the env gives it)."""
-    ob, info = env.reset(seed=0, options=dict(task_id=1))
+    replaced (PointMaze: the xy itself; AntMaze: the ant in its reset pose, the goal as the env gives it, the same
+    at every call: env_reset.seeded_reset)."""
+    ob, info = seeded_reset(env, 0, dict(task_id=1))
     start, goal = np.array(ob, np.float32), np.array(info['goal'], np.float32)
     start[:2], goal[:2] = start_xy, goal_xy
     return start, goal
