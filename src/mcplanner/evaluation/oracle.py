@@ -51,16 +51,16 @@ def evaluate_oracle(dataset, tasks, episodes_per_task, seed, noise, show_progres
     spec = get_spec(dataset)
     if spec.family not in ('pointmaze', 'antmaze'):
         raise UserError(f'the oracle rows replay how maze data is collected; {dataset} is no PointMaze or AntMaze')
-    expert = None
+    expert_record = None
     if spec.family == 'antmaze':
         expert_dir = expert_dir or DEFAULT_EXPERT_DIRS[EXPERT_FAMILIES[spec.family]]
-        expert = load_expert(expert_dir)  # (sac, actor params, record)
+        sac, actor, expert_record = load_expert(expert_dir)
     t0 = time.time()
     envs, resets, task_of = protocol_episodes(dataset, tasks, episodes_per_task, seed)
     seed_env_noise(seed)  # the protocol's start/goal noise
     obs = np.stack([seeded_reset(env, **kw)[0] for env, kw in zip(envs, resets, strict=True)])
     geometry = MazeGeometry.from_env(envs[0])
-    steer = None if expert is None else maze_action_fn(expert[0], expert[1], geometry)
+    steer = None if expert_record is None else maze_action_fn(sac, actor, geometry)
     rule = _rule(spec, geometry, noise, np.random.default_rng([seed, 1]), steer)
     active, success = np.ones(len(envs), bool), np.zeros(len(envs), bool)
     length = np.zeros(len(envs), np.int64)
@@ -84,6 +84,6 @@ def evaluate_oracle(dataset, tasks, episodes_per_task, seed, noise, show_progres
         'episodes': len(resets),
         'eval_minutes': (time.time() - t0) / 60,
     }
-    if expert is not None:
-        out['expert'] = {'dir': expert_dir, 'step': expert[2]['step']}
+    if expert_record is not None:
+        out['expert'] = {'dir': expert_dir, 'step': expert_record['step']}
     return out
