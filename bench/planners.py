@@ -38,6 +38,9 @@ the routed planner's success on a maze (PointMaze: as_published, routed, model_o
                   routed, model_out and routed_inverse_ahead8 with routing.goal_slack 1.5: a goal beyond the data's
                   support (OGBench's goal noise) joins the waypoint graph (routing/sight.py; 1.5 covers the widest
                   gap on giant-navigate's evaluation seed 0, 0.96 units)
+    routed_no_margin
+                  routed with routing.sight_margin 0: segments in sight may graze the data's support (the `cpu`
+                  config keeps 0.5 units from its edge on AntMaze giant and teleport, routing/sight.py)
 
 --planning NAME takes the planner and routing of a named config (with its presets for the run's dataset) for the
 rows that use the run's own. With --out, each finished planner is written at once and a killed run resumes: the
@@ -90,6 +93,7 @@ PLANNERS = {  # name -> (named config whose planning it uses, or None for the ru
     'routed_reach124': (None, 'model', FAR),
     'model_out_reach124': (None, 'router', INVERSE | FAR),
     'routed_goal_slack': (None, 'model', GOAL_SLACK),
+    'routed_no_margin': (None, 'model', {'routing.sight_margin': 0.0}),
     'model_out_goal_slack': (None, 'line', GOAL_SLACK),
     'routed_inverse_ahead8_goal_slack': (None, 'model', INVERSE | {'planner.track_ahead': 8} | GOAL_SLACK),
     'mcplanner2': ('paper', 'model', None),  # + planner.coarse_run: each run's --coarse-checkpoint

@@ -250,6 +250,7 @@ def test_eval_smoke_with_the_routing_layer(tiny_run, tmp_path, data_dir):
         'jump_margin': 0.5,
         'line_of_sight': True,
         'goal_slack': 0.0,
+        'sight_margin': 0.0,
     }
     assert r['planner']['dense_value'] == 'progress'
     for name in ('waypoints_cover.npz', 'support.npz', 'step_pairs.npz', 'gambles.npz'):  # drawn once, kept
@@ -339,17 +340,18 @@ def test_merge_joins_seeds_as_one_multi_seed_eval(tmp_path):
         json.dump(seed_result(2, {'task1': 0.0, 'task2': 0.0}, planner={'waypoints': 4096}), f)
     with pytest.raises(UserError, match='differ in planner'):
         merge_results([paths[0], other], str(tmp_path / 'mixed'), 'c')
-    # A file written before routing.goal_slack existed merges with one that records it off, not with one on.
-    for slack, merges in ((0.0, True), (1.5, False)):
-        routed = [str(tmp_path / f'routed{s}_{slack}.json') for s in (4, 5)]
-        for s, path, routing in zip((4, 5), routed, ({'edge': 8}, {'edge': 8, 'goal_slack': slack}), strict=True):
-            with open(path, 'w') as f:
-                json.dump(seed_result(s, {'task1': 50.0, 'task2': 50.0}, planner={'routing': routing}), f)
-        if merges:
-            merge_results(routed, str(tmp_path / 'routed'), 'c')
-        else:
-            with pytest.raises(UserError, match='differ in planner'):
-                merge_results(routed, str(tmp_path / 'routed_on'), 'c')
+    # A file written before a routing key existed merges with one that records it off, not with one on.
+    for key, on in (('goal_slack', 1.5), ('sight_margin', 0.5)):
+        for value, merges in ((0.0, True), (on, False)):
+            routed = [str(tmp_path / f'routed{s}_{key}_{value}.json') for s in (4, 5)]
+            for s, path, routing in zip((4, 5), routed, ({'edge': 8}, {'edge': 8, key: value}), strict=True):
+                with open(path, 'w') as f:
+                    json.dump(seed_result(s, {'task1': 50.0, 'task2': 50.0}, planner={'routing': routing}), f)
+            if merges:
+                merge_results(routed, str(tmp_path / f'routed_{key}'), 'c')
+            else:
+                with pytest.raises(UserError, match='differ in planner'):
+                    merge_results(routed, str(tmp_path / f'routed_{key}_on'), 'c')
     with open(other, 'w') as f:
         f.write('{"truncated')
     with pytest.raises(UserError, match='other_planner.json is unreadable'):
@@ -418,6 +420,10 @@ def test_results_rows_name_the_routing_features_they_planned_with():
 
     routed = dataclasses.asdict(configs.load('cpu', dataset='pointmaze-giant-navigate-v0').routing)
     assert routing_features({'routing': routed}) == '4096 waypoints, graph 8, sight, teleporters, step unit'
+    kept = routed | {'sight_margin': 0.5, 'goal_slack': 1.5}
+    assert routing_features({'routing': kept}) == (
+        '4096 waypoints, graph 8, sight margin 0.5 goal slack 1.5, teleporters, step unit'
+    )
     cube = dataclasses.asdict(configs.load('cpu', dataset='cube-single-play-v0').routing)
     assert routing_features({'routing': cube}) == '1024 waypoints, graph 8, step unit'
     assert routing_features({'routing': dataclasses.asdict(configs.load('paper').routing)}) == 'none'

@@ -190,3 +190,16 @@ def test_every_planner_row_resolves_to_its_planning_on_the_ant():
     slack = configs.planning_of(run, PLANNERS['routed_inverse_ahead8_goal_slack'][2], None, dataset)
     assert (slack.routing.goal_slack, slack.routing.line_of_sight, slack.planner.track_ahead) == (1.5, True, 8)
     assert run.routing.goal_slack == 0.0  # off in the committed config until its rows are re-measured with it
+
+
+def test_the_sight_margin_is_the_giant_and_teleport_ants_and_its_row_turns_it_off():
+    for dataset, margin in (
+        ('antmaze-giant-navigate-v0', 0.5),
+        ('antmaze-teleport-stitch-v0', 0.5),
+        ('antmaze-medium-navigate-v0', 0.0),
+        ('pointmaze-giant-navigate-v0', 0.0),
+    ):
+        routed = configs.planning_of(configs.load('paper'), PLANNERS['routed'][2], 'cpu', dataset)
+        assert routed.routing.sight_margin == margin, dataset  # `--planning cpu`: the cpu config's preset
+        off = configs.planning_of(configs.load('cpu', dataset=dataset), PLANNERS['routed_no_margin'][2], None, dataset)
+        assert (off.routing.sight_margin, off.routing.line_of_sight) == (0.0, True), dataset

@@ -23,11 +23,13 @@ IDENTITY = Normalizer(
 )
 
 
-def l_shaped_rows():
-    """Data along an L: the corridor y in [0, 1), x in [0, 4), then x in [3, 4), y in [0, 4)."""
-    g = np.arange(0.05, 4.0, 0.1)
-    bottom = np.stack(np.meshgrid(g, g[:10]), -1).reshape(-1, 2)
-    right = np.stack(np.meshgrid(g[30:], g), -1).reshape(-1, 2)
+def l_shaped_rows(size=4.0, width=1.0):
+    """Data along an L (default): the corridor y in [0, width), x in [0, size), then x in [size - width, size),
+    y in [0, size), on a 0.1 lattice."""
+    g = np.arange(0.05, size, 0.1)
+    n = round(width / 0.1)
+    bottom = np.stack(np.meshgrid(g, g[:n]), -1).reshape(-1, 2)
+    right = np.stack(np.meshgrid(g[len(g) - n :], g), -1).reshape(-1, 2)
     return np.concatenate([bottom, right])
 
 
@@ -103,6 +105,35 @@ def test_goal_slack_leaves_out_only_the_segments_last_units():
     np.testing.assert_array_equal(sight_lib.goal_in_sight(s, a, b), [True, False])
     # Without slack every point is checked, the end itself too: only (2.0, 1.01) of this segment leaves the support.
     np.testing.assert_array_equal(sight_lib.in_sight(s, a[:1], jnp.array([[2.0, 1.01]])), [False])
+
+
+def test_erode_frees_the_cells_within_the_margin_of_a_free_one():
+    block = np.zeros((7, 7), bool)
+    block[1:6, 1:6] = True  # a 5 x 5 block of 0.5 cells inside a free border
+    np.testing.assert_array_equal(sight_lib.erode(block, 0.5, 0.0), block)
+    inner = np.zeros_like(block)
+    inner[2:5, 2:5] = True
+    np.testing.assert_array_equal(sight_lib.erode(block, 0.5, 0.5), inner)  # one cell off each side
+    # margin 1.0: cell (2, 3) is 2 cells (1.0 units) from the free (0, 3); only the centre, 3 cells from any, stays
+    np.testing.assert_array_equal(np.argwhere(sight_lib.erode(block, 0.5, 1.0)), [[3, 3]])
+    with pytest.raises(ValueError, match='sight_margin'):
+        sight_lib.make(block, np.zeros(2), 0.5, IDENTITY, margin=-1.0)
+
+
+def test_sight_margin_keeps_segments_off_the_supports_edge_except_near_their_ends():
+    occupied, origin = sight_lib.grid(l_shaped_rows(9.0, 3.0), cell=0.5)  # corridors 3 units wide
+    plain = sight_lib.make(occupied, origin, 0.5, IDENTITY)
+    kept = sight_lib.make(occupied, origin, 0.5, IDENTITY, margin=0.5)
+    a = jnp.array([[1.0, 1.5], [1.5, 0.25], [0.5, 0.25], [4.0, 1.5]])
+    # down the bottom corridor's middle; along its edge, 0.25 from it; from a start pressed to the corner, out to
+    # the middle; round the inner corner (6, 3) through the wall
+    b = jnp.array([[7.5, 1.5], [5.5, 0.25], [3.0, 1.5], [7.5, 6.0]])
+    np.testing.assert_array_equal(sight_lib.in_sight(plain, a, b), [True, True, True, False])
+    # The edge-hugging segment is out of sight with the margin; the one from the corner is not: its points within
+    # 1.0 (twice the margin) of the start are checked against the plain support only.
+    np.testing.assert_array_equal(sight_lib.in_sight(kept, a, b), [True, False, True, False])
+    # A short one along the edge, every point within 1.0 of one of its ends: in sight.
+    np.testing.assert_array_equal(sight_lib.in_sight(kept, a[1:2], jnp.array([[2.6, 0.25]])), [True])
 
 
 def test_a_goal_beyond_the_support_joins_the_graph_with_goal_slack():

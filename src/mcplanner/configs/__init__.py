@@ -167,6 +167,7 @@ class RoutingConfig:
     jump_margin: float = 0.5  # position units kept clear around such a teleporter's disc (maze cells are 4 wide)
     line_of_sight: bool = False  # targets and graph hops in sight through the data's support (routing/sight.py)
     goal_slack: float = 0.0  # position units round a goal that the sight check leaves out (routing/sight.py)
+    sight_margin: float = 0.0  # position units a segment in sight keeps from the support's edge (routing/sight.py)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -11,6 +11,7 @@ from mcplanner.evaluation.report import summarize, write_summary
 from mcplanner.storage import read_json
 
 SAME = ('dataset', 'episodes_per_task', 'eval_seed', 'config', 'planner')
+ROUTING_OFF = {'goal_slack': 0.0, 'sight_margin': 0.0}  # routing keys newer than some results files, at their off value
 
 
 def seed_runs(result, path):
@@ -52,8 +53,8 @@ def merge_results(paths, out_dir, command):
     for r in results:  # evaluations written before baselines existed are MCPlanner's
         if isinstance(r.get('planner'), dict):
             r['planner'] = {'method': 'mcplanner', **r['planner']}
-            if isinstance(r['planner'].get('routing'), dict):  # written before routing.goal_slack: it was off
-                r['planner']['routing'] = {'goal_slack': 0.0, **r['planner']['routing']}
+            if isinstance(r['planner'].get('routing'), dict):  # a routing key a file lacks was off when it ran
+                r['planner']['routing'] = {**ROUTING_OFF, **r['planner']['routing']}
     for key in SAME:
         values = [json.dumps(r.get(key), sort_keys=True) for r in results]
         odd = next((i for i, v in enumerate(values) if v != values[0]), None)

@@ -19,10 +19,14 @@ def routing_features(planner):
     if routing.get('edge'):
         named.append(f'graph {routing["edge"]}')
     named += [name for key, name in FEATURES if routing.get(key)]
+    if routing.get('line_of_sight'):  # the sight check's settings, where they are not off
+        sight = 'sight' + ''.join(f' {name} {routing[key]:g}' for key, name in SIGHT_SETTINGS if routing.get(key))
+        named[named.index('sight')] = sight
     return ', '.join(named)
 
 
 FEATURES = (('line_of_sight', 'sight'), ('avoid_jumps', 'teleporters'), ('calibrate_steps', 'step unit'))
+SIGHT_SETTINGS = (('sight_margin', 'margin'), ('goal_slack', 'goal slack'))
 
 
 def results_table(rows):

@@ -42,7 +42,7 @@ def build(trained, pm, rc):
     if waypoints is None or pm.critic_net is None:
         return Routing(discs=discs)
     waypoints_n = norm.norm_obs(waypoints)
-    seen = sight.make(*run.support(), norm, rc.goal_slack) if rc.line_of_sight else None
+    seen = sight.make(*run.support(), norm, rc.goal_slack, rc.sight_margin) if rc.line_of_sight else None
     knots = None
     if rc.calibrate_steps:
         # pairs that moved: hovering ones would inflate the unit (stitch)

@@ -103,4 +103,13 @@ class RunFiles:
         return paths.astype(np.float32)
 
 
-GRAPH_KEYS = ('waypoints', 'draw', 'edge', 'calibrate_steps', 'avoid_jumps', 'jump_margin', 'line_of_sight')
+GRAPH_KEYS = (
+    'waypoints',
+    'draw',
+    'edge',
+    'calibrate_steps',
+    'avoid_jumps',
+    'jump_margin',
+    'line_of_sight',
+    'sight_margin',
+)

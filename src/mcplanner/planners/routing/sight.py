@@ -15,11 +15,18 @@ giant-navigate 16-20% of the protocol's goals do, up to about 1 position unit ou
 it, no last hop joins it to the graph, and the router falls back to the critic's direct estimate. With
 routing.goal_slack > 0 a segment that ends at the goal is checked only farther than goal_slack from it (walls are
 a whole maze cell, 4 units, thick: a segment through one still leaves the support farther out).
+
+A centre in the support is not yet a body clear of the wall: the data's ants rounded corners closely, and a
+segment that grazes the support's edge hands the ant a target whose straight line catches its legs on the corner.
+With routing.sight_margin > 0 a segment must also keep that many position units from the support's edge (the
+grid eroded by a disc, `clear`), except near its ends, within twice the margin of each: there the plain support is
+enough, so that an ant pressed to a wall, a waypoint or a goal beside one keeps its segments.
 """
 
 import flax
 import jax.numpy as jnp
 import numpy as np
+from scipy import ndimage
 
 CELL = 0.5  # position units per grid cell (maze cells are 4 wide; a step moves at most ~0.3)
 POINTS = 32  # points along a segment, after its start (a reach of 31 steps spans at most ~9 units: <= cell / 2)
@@ -34,6 +41,8 @@ class Sight:
     xy_mean: jnp.ndarray  # [2] the normalizer's, to map normalized states to raw xy
     xy_std: jnp.ndarray  # [2]
     goal_slack: jnp.ndarray = 0.0  # [] position units round a goal that `goal_in_sight` does not check
+    clear: jnp.ndarray = None  # [nx, ny] bool: `occupied` eroded by the margin (equal to it without one)
+    margin: jnp.ndarray = 0.0  # [] position units a segment keeps from the support's edge, away from its ends
 
 
 def grid(xy, cell=CELL):
@@ -49,7 +58,20 @@ def grid(xy, cell=CELL):
     return occupied, origin.astype(np.float32)
 
 
-def make(occupied, origin, cell, normalizer, goal_slack=0.0):
+def erode(occupied, cell, margin):
+    """occupied [nx, ny] with every cell whose centre lies within `margin` position units of a free cell's centre
+    made free (the grid's own free border counts as free)."""
+    r = int(np.floor(margin / cell + 1e-6))
+    if r <= 0:
+        return np.asarray(occupied, bool)
+    i, j = np.mgrid[-r : r + 1, -r : r + 1]
+    disc = i**2 + j**2 <= (margin / cell) ** 2 + 1e-6
+    return ndimage.binary_erosion(occupied, structure=disc, border_value=0)
+
+
+def make(occupied, origin, cell, normalizer, goal_slack=0.0, margin=0.0):
+    if margin < 0:
+        raise ValueError(f'routing.sight_margin is {margin}; pass a distance >= 0 in position units')
     return Sight(
         jnp.asarray(occupied, bool),
         jnp.asarray(origin, jnp.float32),
@@ -57,13 +79,16 @@ def make(occupied, origin, cell, normalizer, goal_slack=0.0):
         jnp.asarray(normalizer.obs_mean[:2], jnp.float32),
         jnp.asarray(normalizer.obs_std[:2], jnp.float32),
         jnp.float32(goal_slack),
+        jnp.asarray(erode(occupied, cell, margin), bool),
+        jnp.float32(margin),
     )
 
 
 def in_sight(sight, a, b, end_slack=0.0):
     """a [..., obs], b [..., obs] (normalized, broadcastable) -> [...] bool: the segment a -> b stays in visited
     cells (the start itself is not checked: an agent pressed against a wall may stand where the data did not; nor
-    are its points within `end_slack` position units of b)."""
+    are its points within `end_slack` position units of b), and clear of the support's edge by sight.margin
+    beyond twice that margin from either end."""
     pa = a[..., :2] * sight.xy_std + sight.xy_mean
     pb = b[..., :2] * sight.xy_std + sight.xy_mean
     t = jnp.asarray(np.arange(1, POINTS + 1) / POINTS, jnp.float32)
@@ -72,8 +97,11 @@ def in_sight(sight, a, b, end_slack=0.0):
     size = jnp.asarray(sight.occupied.shape, jnp.int32)
     inside = jnp.all((idx >= 0) & (idx < size), axis=-1)
     idx = jnp.clip(idx, 0, size - 1)
-    near_end = jnp.linalg.norm(pts - pb[..., None, :], axis=-1) < end_slack  # strict: 0 leaves every point checked
-    return jnp.all((inside & sight.occupied[idx[..., 0], idx[..., 1]]) | near_end, axis=-1)
+    to_end = jnp.linalg.norm(pts - pb[..., None, :], axis=-1)
+    near_ends = jnp.minimum(jnp.linalg.norm(pts - pa[..., None, :], axis=-1), to_end) <= 2 * sight.margin
+    clear = sight.occupied if sight.clear is None else sight.clear
+    ok = sight.occupied[idx[..., 0], idx[..., 1]] & (near_ends | clear[idx[..., 0], idx[..., 1]])
+    return jnp.all((inside & ok) | (to_end < end_slack), axis=-1)  # strict: 0 leaves every point checked
 
 
 def goal_in_sight(sight, a, goal):
