@@ -6,12 +6,14 @@ named config and planner settings, and no training seed twice."""
 
 import json
 
+from mcplanner.configs import RoutingConfig
 from mcplanner.errors import UserError
 from mcplanner.evaluation.report import summarize, write_summary
 from mcplanner.storage import read_json
 
 SAME = ('dataset', 'episodes_per_task', 'eval_seed', 'config', 'planner')
-ROUTING_OFF = {'goal_slack': 0.0, 'sight_margin': 0.0}  # routing keys newer than some results files, at their off value
+# routing keys newer than some results files, at their default (off) value
+ROUTING_OFF = {key: getattr(RoutingConfig(), key) for key in ('goal_slack', 'sight_margin')}
 
 
 def seed_runs(result, path):
