@@ -18,15 +18,15 @@ def routing_features(planner):
     named = [f'{routing["waypoints"]} waypoints']
     if routing.get('edge'):
         named.append(f'graph {routing["edge"]}')
-    named += [name for key, name in FEATURES if routing.get(key)]
-    if routing.get('line_of_sight'):  # the sight check's settings, where they are not off
-        sight = 'sight' + ''.join(f' {name} {routing[key]:g}' for key, name in SIGHT_SETTINGS if routing.get(key))
-        named[named.index('sight')] = sight
+    for key, name in FEATURES:
+        if routing.get(key):  # the feature, with those of its settings that are not off
+            settings = FEATURE_SETTINGS.get(key, ())
+            named.append(name + ''.join(f' {label} {routing[k]:g}' for k, label in settings if routing.get(k)))
     return ', '.join(named)
 
 
 FEATURES = (('line_of_sight', 'sight'), ('avoid_jumps', 'teleporters'), ('calibrate_steps', 'step unit'))
-SIGHT_SETTINGS = (('sight_margin', 'margin'), ('goal_slack', 'goal slack'))
+FEATURE_SETTINGS = {'line_of_sight': (('sight_margin', 'margin'), ('goal_slack', 'goal slack'))}
 
 
 def results_table(rows):
